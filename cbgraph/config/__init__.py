@@ -1,0 +1,52 @@
+"""The project's configuration: one YAML file, one frozen `Config`.
+
+Each section is a frozen dataclass owned by the part it configures; `load_config` builds
+them all, and every error names the file and the key.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from cbgraph.config.loader import ConfigError, build, read_yaml
+from estimators.config import EstimatorConfig
+from estimators.registry import known_kinds
+
+__all__ = ["Config", "ConfigError", "load_config", "with_estimator"]
+
+
+@dataclass(frozen=True)
+class Config:
+    """The whole configuration. Sections not given in the file keep their defaults."""
+
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+    source_file: str = "<defaults>"
+
+
+def load_config(path: Path | str | None = None) -> Config:
+    """Load `path` (default: the shipped `data/configs/default.yaml`)."""
+    from cbgraph.paths import CONFIG_DIR
+
+    file = Path(path) if path is not None else CONFIG_DIR / "default.yaml"
+    data = read_yaml(file)
+    data.pop("source_file", None)
+    config = build(Config, data, source=str(file))
+    config = replace(config, source_file=str(file))
+    if config.estimator.kind not in known_kinds():
+        raise ConfigError(
+            f"{file}: estimator.kind: unknown estimator kind {config.estimator.kind!r}; "
+            f"known kinds: {', '.join(known_kinds())}"
+        )
+    return config
+
+
+def with_estimator(config: Config, kind: str | None) -> Config:
+    """`config` with `estimator.kind` replaced (the commands' `--estimator` option)."""
+    if kind is None:
+        return config
+    if kind not in known_kinds():
+        raise ConfigError(
+            f"--estimator: unknown estimator kind {kind!r}; known kinds: {', '.join(known_kinds())}"
+        )
+    return replace(config, estimator=replace(config.estimator, kind=kind))

@@ -1,0 +1,1 @@
+"""File formats: the measurement and estimate CSVs that `cbgraph estimate` and `cbgraph run` share."""

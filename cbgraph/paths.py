@@ -1,0 +1,17 @@
+"""Where the repository's shipped data lives (configs, intrinsics, sample inputs)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = ["CONFIG_DIR", "DATA_DIR", "REPO_ROOT", "config_path"]
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+DATA_DIR = REPO_ROOT / "data"
+CONFIG_DIR = DATA_DIR / "configs"
+
+
+def config_path(name: str) -> Path:
+    """A shipped config by name (`default`, `paper`, `jetson`) or a path as given."""
+    candidate = CONFIG_DIR / f"{name}.yaml"
+    return candidate if candidate.exists() else Path(name)

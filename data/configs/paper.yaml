@@ -1,0 +1,44 @@
+# The paper's system as published: Algorithm 3's EKF with Algorithm 2's derivative gate,
+# the paper's noise constants (Q = diag(0.02, 0.8), R = 0.018).
+estimator:
+  kind: ekf
+  on_bad_stamp: error
+  gate:
+    kind: paper          # Algorithm 2: |dz/dt| > 1.25 x |mean of the last 10 dz/dt|
+    paper_factor: 1.25
+    paper_window: 10
+  depth_noise:
+    kind: paper
+    paper_variance_m2: 0.018
+  keypoint_noise:
+    kind: proportional
+    relative: 0.06
+    floor_m: 0.05
+  ekf:
+    variant: keypoint_replaces_prediction
+    q_p_m2: 0.02
+    q_v_m2ps2: 0.8
+    q_per_second: false
+# The paper's front end: eq. 1 monocular model, mean depth of the S-H line pixels, the
+# estimator's constant noise (no per-frame sigmas).
+frontend:
+  tracker:
+    kind: botsort
+    stages: two          # the paper: the tracked box is cropped and passed to YOLO11-pose
+  target:
+    select: face
+  face:
+    enabled: true        # with no reference image the current target's face is captured
+  shline:
+    min_confidence: 0.5
+    on_partial: refuse
+  depth:
+    statistic: mean
+    sigma: none
+  monocular:
+    kind: paper
+    sigma: none
+    paper:
+      low: {a: -48.03, b: 179.4, c: 401.0}
+      high: {a: -240.2, b: 47.3, c: 1457.0}
+      split_px: 200.0

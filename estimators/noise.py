@@ -1,0 +1,34 @@
+"""Noise models: the standard deviation of each reading, metres.
+
+A sigma carried in the `Measurement` overrides the model.
+"""
+
+from __future__ import annotations
+
+import math
+
+from estimators.config import DepthNoiseConfig, KeypointNoiseConfig
+
+__all__ = ["depth_sigma_m", "keypoint_sigma_m"]
+
+
+def depth_sigma_m(config: DepthNoiseConfig, depth_m: float, given_sigma_m: float | None) -> float:
+    """Standard deviation of a depth reading at `depth_m` metres."""
+    if given_sigma_m is not None and math.isfinite(given_sigma_m) and given_sigma_m > 0:
+        return given_sigma_m
+    if config.kind == "paper":
+        return math.sqrt(config.paper_variance_m2)
+    # Stereo depth RMS error: dZ = Z^2 * subpixel / (fx * B) (Intel's D4xx depth RMS formula).
+    stereo_m = depth_m**2 * config.subpixel_px / (config.fx_px * config.baseline_m)
+    return stereo_m + config.floor_m
+
+
+def keypoint_sigma_m(
+    config: KeypointNoiseConfig, keypoint_m: float, given_sigma_m: float | None
+) -> float:
+    """Standard deviation of a monocular distance of `keypoint_m` metres."""
+    if given_sigma_m is not None and math.isfinite(given_sigma_m) and given_sigma_m > 0:
+        return given_sigma_m
+    if config.kind == "constant":
+        return config.sigma_m
+    return config.floor_m + config.relative * keypoint_m

@@ -1,0 +1,110 @@
+"""The records that flow through the estimator layer: one `Measurement` in, one `Estimate` out.
+
+Time is integer nanoseconds (`t_ns`), lengths metres, rates metres per second.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+__all__ = ["Estimate", "Measurement", "SmoothedEstimate", "usable"]
+
+
+def usable(value: float | None) -> bool:
+    """True when `value` is a reading an estimator may use: a finite number above zero."""
+    return value is not None and math.isfinite(value) and value > 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class Measurement:
+    """What the front end saw of the target in one frame.
+
+    Either half may be missing (None). A frame with no person is a measurement with both
+    halves missing, not a skipped call. Values that are NaN, infinite, zero or negative are
+    treated by the estimators as missing and counted (see `Estimator.stats`).
+
+    Attributes:
+        t_ns: frame stamp, integer nanoseconds.
+        keypoint_m: monocular C-B distance from the S-H pixel length, metres.
+        keypoint_sigma_m: its standard deviation, metres; None lets the noise model decide.
+        depth_m: depth sampled along the S-H line, metres.
+        depth_sigma_m: its standard deviation, metres; None lets the noise model decide.
+        sh_px: S-H line length, pixels.
+        depth_valid_count: number of valid (non-zero, in-range) depth samples along the line.
+        keypoint_confidence: lowest confidence of the four S-H keypoints, 0..1.
+        track_id: tracker id of the target, if tracked.
+        ego_velocity_mps: the drone's own velocity along the camera axis, m/s (positive
+            moves the camera away from the person), if known.
+    """
+
+    t_ns: int
+    keypoint_m: float | None = None
+    keypoint_sigma_m: float | None = None
+    depth_m: float | None = None
+    depth_sigma_m: float | None = None
+    sh_px: float | None = None
+    depth_valid_count: int = 0
+    keypoint_confidence: float | None = None
+    track_id: int | None = None
+    ego_velocity_mps: float | None = None
+
+    @property
+    def has_keypoint(self) -> bool:
+        return usable(self.keypoint_m)
+
+    @property
+    def has_depth(self) -> bool:
+        return usable(self.depth_m)
+
+
+@dataclass(frozen=True, slots=True)
+class SmoothedEstimate:
+    """The fixed-lag smoother's estimate of an earlier frame, using readings up to now."""
+
+    t_ns: int
+    distance_m: float
+    rate_mps: float
+    variance_m2: float
+
+
+@dataclass(frozen=True, slots=True)
+class Estimate:
+    """What an estimator believes after one `update`.
+
+    Attributes:
+        t_ns: stamp of the measurement this estimate answers, nanoseconds.
+        distance_m: C-B distance, metres (NaN only while `initialized` is False).
+        rate_mps: its rate of change, m/s (positive: the person moves away).
+        variance_m2: variance of `distance_m`, m^2 (inf while not initialized).
+        depth_used: the depth reading was used in the update.
+        keypoint_used: the keypoint reading was used in the update.
+        depth_gated: a usable depth reading was rejected by the outlier gate.
+        initialized: the estimator has had at least one reading since its last reset.
+        dropped: the measurement was dropped (bad stamp, `on_bad_stamp: drop`); the state
+            is the previous one, unchanged.
+        smoothed: for the smoother, its estimate at about `t_ns - lag`; None otherwise or
+            while the window is shorter than the lag.
+    """
+
+    t_ns: int
+    distance_m: float
+    rate_mps: float
+    variance_m2: float
+    depth_used: bool = False
+    keypoint_used: bool = False
+    depth_gated: bool = False
+    initialized: bool = True
+    dropped: bool = False
+    smoothed: SmoothedEstimate | None = None
+
+    @staticmethod
+    def uninitialized(t_ns: int) -> Estimate:
+        """The answer to a measurement that arrives before any usable reading."""
+        return Estimate(
+            t_ns=t_ns,
+            distance_m=math.nan,
+            rate_mps=math.nan,
+            variance_m2=math.inf,
+            initialized=False,
+        )
