@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
-from cbgraph.config.loader import ConfigError
-
 __all__ = ["CbgraphError", "ConfigError", "InputError"]
 
 
 class CbgraphError(Exception):
     """Base class of cbgraph's own errors."""
+
+
+class ConfigError(CbgraphError, ValueError):
+    """A configuration file that cannot be loaded; the message names the file and the key."""
 
 
 class InputError(CbgraphError, ValueError):

@@ -11,6 +11,7 @@ from estimators.config import (
     EstimatorConfig,
     GateConfig,
     KeypointNoiseConfig,
+    ScaleConfig,
     SmootherConfig,
 )
 from estimators.errors import EstimatorError, StampError, UnknownEstimatorError
@@ -29,6 +30,7 @@ __all__ = [
     "GateConfig",
     "KeypointNoiseConfig",
     "Measurement",
+    "ScaleConfig",
     "SmoothedEstimate",
     "SmootherConfig",
     "StampError",

@@ -3,15 +3,17 @@ validation with counters, and the noise models applied to each reading."""
 
 from __future__ import annotations
 
+import math
+from collections import deque
 from dataclasses import dataclass
 from typing import NamedTuple, Protocol, runtime_checkable
 
-from estimators.config import EstimatorConfig
+from estimators.config import EstimatorConfig, KeypointCheckConfig
 from estimators.errors import StampError
 from estimators.noise import depth_sigma_m, keypoint_sigma_m
 from estimators.records import Estimate, Measurement
 
-__all__ = ["Estimator", "EstimatorStats", "MeasurementGuard", "Readings"]
+__all__ = ["DepthHistory", "Estimator", "EstimatorStats", "MeasurementGuard", "Readings"]
 
 
 @runtime_checkable
@@ -42,6 +44,10 @@ class EstimatorStats:
     depth_gated: int = 0
     keypoint_used: int = 0
     solver_recoveries: int = 0
+    scale_resets: int = 0  # the scale went back to its prior on a change of target
+    ego_missing: int = 0  # `use_ego_velocity` frames without a usable ego velocity (taken as 0)
+    keypoint_rejected: int = 0  # keypoints dropped by `keypoint_check` (depth disagreed)
+    gate_recoveries: int = 0  # lock-outs ended by the gate's recovery (`gate.recover`)
 
 
 class Readings(NamedTuple):
@@ -53,12 +59,67 @@ class Readings(NamedTuple):
     depth_sigma_m: float | None
 
 
+class DepthHistory:
+    """The last `config.history` valid depth readings, to tell a depth reading that follows
+    its own recent track from a spike (see `KeypointCheckConfig`)."""
+
+    def __init__(self, config: KeypointCheckConfig) -> None:
+        self.config = config
+        self._readings: deque[tuple[int, float, float]] = deque(maxlen=config.history)
+        self.last_consistent: tuple[int, float, float] | None = None  # (t_ns, depth_m, sigma_m)
+
+    def consistent(self, t_ns: int, depth_m: float, sigma_m: float) -> bool:
+        """True when at least `min_agree` kept readings no older than `history_s` agree with
+        this one: |d - d_j| <= k sqrt(sigma^2 + sigma_j^2) + max_rate (t - t_j), the k-sigma
+        test of a difference widened by how far the person can move in between."""
+        cfg = self.config
+        oldest_ns = t_ns - round(cfg.history_s * 1e9)
+        agree = 0
+        for t_j, d_j, sigma_j in self._readings:
+            if t_j < oldest_ns or t_j >= t_ns:
+                continue
+            tolerance_m = cfg.k_sigma * math.sqrt(sigma_m * sigma_m + sigma_j * sigma_j)
+            tolerance_m += cfg.max_rate_mps * (t_ns - t_j) * 1e-9
+            agree += abs(depth_m - d_j) <= tolerance_m
+        return agree >= cfg.min_agree
+
+    def reference(self, t_ns: int) -> tuple[float, float] | None:
+        """(depth_m, tolerance widening m) of the newest consistent reading, if it is at most
+        `hold_s` old: the judge of a keypoint in a frame without depth."""
+        last = self.last_consistent
+        if last is None:
+            return None
+        age_s = (t_ns - last[0]) * 1e-9
+        if age_s > self.config.hold_s or age_s <= 0.0:
+            return None
+        return last[1], self.config.max_rate_mps * age_s
+
+    def add(self, t_ns: int, depth_m: float, sigma_m: float) -> None:
+        """Keep a valid reading, whether or not it was consistent: a lasting change of level
+        (a new target, the person stepping behind something) becomes the history."""
+        self._readings.append((t_ns, depth_m, sigma_m))
+
+    def clear(self) -> None:
+        self._readings.clear()
+        self.last_consistent = None
+
+
 class MeasurementGuard:
     """Checks stamps and cleans readings the same way for every estimator.
 
     `admit` returns the interval to the previous admitted stamp in seconds (None for the
     first), raises `StampError` for a duplicate or backwards stamp, or returns `DROP` when
     the config says `on_bad_stamp: drop` (counted in `stats.dropped_stamps`).
+
+    `readings` applies the noise models and, with `keypoint_check.enabled`, drops a keypoint
+    that disagrees with a depth reading which follows its own recent history (counted in
+    `stats.keypoint_rejected`). Why the depth is the judge: the depth's errors are brief
+    (reflection spikes, fast-motion bleed, holes) or small (edges, overshoot), and a brief
+    one breaks the agreement with the depth's own history, so the keypoint is then kept and
+    the gate decides; the keypoint's errors are lasting and large (posture: lying down the
+    S-H line shortens to cos 70 deg = 0.34, a 3x distance; the person's size: 6-12%), and
+    no history check would see them. A depth that agrees with its past and disagrees with
+    the keypoint by more than k combined sigmas is far likelier right.
     """
 
     DROP = -1.0
@@ -67,6 +128,8 @@ class MeasurementGuard:
         self.config = config
         self.stats = stats
         self.last_t_ns: int | None = None
+        check = config.keypoint_check
+        self._depth_history = DepthHistory(check) if check.enabled else None
 
     def admit(self, t_ns: int) -> float | None:
         if isinstance(t_ns, bool) or not isinstance(t_ns, int):
@@ -103,7 +166,48 @@ class MeasurementGuard:
             if depth_m is not None:
                 self.stats.invalid_depths += 1
             depth_m = None
+        if self._depth_history is not None and self._keypoint_rejected(
+            measurement.t_ns, keypoint_m, kp_sigma, depth_m, d_sigma
+        ):
+            self.stats.keypoint_rejected += 1
+            keypoint_m, kp_sigma = None, None
         return Readings(keypoint_m, kp_sigma, depth_m, d_sigma)
+
+    def _keypoint_rejected(
+        self,
+        t_ns: int,
+        keypoint_m: float | None,
+        kp_sigma: float | None,
+        depth_m: float | None,
+        d_sigma: float | None,
+    ) -> bool:
+        """Update the depth history and say whether the keypoint disagrees with a trusted
+        depth: this frame's, if consistent with its history, else (no depth this frame) the
+        newest consistent one within `hold_s`, its tolerance widened by the motion since."""
+        history = self._depth_history
+        assert history is not None
+        k = self.config.keypoint_check.k_sigma
+        if depth_m is not None and d_sigma is not None:
+            consistent = history.consistent(t_ns, depth_m, d_sigma)
+            history.add(t_ns, depth_m, d_sigma)
+            if not consistent:
+                return False
+            history.last_consistent = (t_ns, depth_m, d_sigma)
+            reference_m, sigma_m, widening_m = depth_m, d_sigma, 0.0
+        else:
+            reference = history.reference(t_ns)
+            if reference is None or history.last_consistent is None:
+                return False
+            reference_m, widening_m = reference
+            sigma_m = history.last_consistent[2]
+        if keypoint_m is None or kp_sigma is None:
+            return False
+        # |kp - d| > k sqrt(sigma_kp^2 + sigma_d^2): the two readings' difference has that
+        # sigma when their errors are independent; plus how far the person can have moved.
+        tolerance_m = k * math.sqrt(kp_sigma * kp_sigma + sigma_m * sigma_m) + widening_m
+        return abs(keypoint_m - reference_m) > tolerance_m
 
     def reset(self) -> None:
         self.last_t_ns = None
+        if self._depth_history is not None:
+            self._depth_history.clear()

@@ -15,7 +15,9 @@ __all__ = [
     "EkfConfig",
     "EstimatorConfig",
     "GateConfig",
+    "KeypointCheckConfig",
     "KeypointNoiseConfig",
+    "ScaleConfig",
     "SmootherConfig",
 ]
 
@@ -34,12 +36,28 @@ class GateConfig:
 
     kind: `paper` (Algorithm 2: |dz/dt| > factor * |mean of the last `window` dz/dt|),
         `chi2` (innovation y^2 / S > `chi2_threshold`), or `none`.
+    recover: beyond the paper, for `chi2` only (docs/paper-mapping.md, "Beyond the paper"):
+        lock-out recovery. After `recover_after` consecutive rejected readings that agree
+        with each other (every one within `recover_tolerance_sigma` innovation sigmas of
+        the straight line fitted through them), the gate accepts again and keeps accepting
+        readings on that line until the inner gate accepts one of its own.
     """
 
     kind: GateKind = "chi2"
     paper_factor: float = 1.25
     paper_window: int = 10
     chi2_threshold: float = 9.0  # 3 sigma for one degree of freedom
+    recover: bool = False
+    recover_after: int = 10  # frames: 1/3 s at 30 Hz
+    recover_tolerance_sigma: float = 3.0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.recover_after, bool) or self.recover_after < 3:
+            # A line through the readings needs three to say anything about their spread.
+            raise ValueError(f"gate.recover_after must be an integer >= 3, got {self.recover_after}")
+        tol = self.recover_tolerance_sigma
+        if not (math.isfinite(tol) and tol > 0):
+            raise ValueError(f"gate.recover_tolerance_sigma must be a positive number, got {tol}")
 
 
 @dataclass(frozen=True)
@@ -68,6 +86,51 @@ class KeypointNoiseConfig:
     sigma_m: float = 0.2
     relative: float = 0.06
     floor_m: float = 0.05
+
+
+@dataclass(frozen=True)
+class KeypointCheckConfig:
+    """Beyond the paper: the keypoint distance cross-checked against the depth reading
+    (docs/paper-mapping.md, "Beyond the paper"), in `MeasurementGuard.readings`.
+
+    When a frame has both readings, the depth reading is consistent with its own recent
+    history, and |keypoint - depth| > k_sigma * sqrt(sigma_kp^2 + sigma_d^2), the keypoint
+    is dropped for that frame (`stats.keypoint_rejected`). The depth is consistent when at
+    least `min_agree` of the last `history` valid depth readings (no older than
+    `history_s`) agree with it: |d - d_j| <= k_sigma * sqrt(sigma_d^2 + sigma_j^2)
+    + max_rate_mps * (t - t_j). Otherwise (a spike, a hole-ridden edge, a new target) both
+    readings go on to the estimator and its gate. A frame with a keypoint and no depth is
+    judged by the newest consistent depth reading if it is at most `hold_s` old, with the
+    tolerance widened by max_rate_mps * its age (lying down, the short S-H line often has
+    no valid depth, and the keypoint reads 3-10x too far).
+    """
+
+    enabled: bool = False
+    k_sigma: float = 3.0
+    history: int = 6  # depth readings kept: 0.2 s at 30 Hz
+    min_agree: int = 4
+    history_s: float = 0.5
+    max_rate_mps: float = 3.0  # relative speed allowed between two depth readings
+    hold_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.hold_s) and self.hold_s >= 0):
+            raise ValueError(f"keypoint_check.hold_s must be a number >= 0, got {self.hold_s}")
+        for name in ("k_sigma", "history_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"keypoint_check.{name} must be a positive number, got {value}")
+        if not (math.isfinite(self.max_rate_mps) and self.max_rate_mps >= 0):
+            raise ValueError(
+                f"keypoint_check.max_rate_mps must be a number >= 0, got {self.max_rate_mps}"
+            )
+        if isinstance(self.history, bool) or self.history < 1:
+            raise ValueError(f"keypoint_check.history must be an integer >= 1, got {self.history}")
+        if isinstance(self.min_agree, bool) or not 1 <= self.min_agree <= self.history:
+            raise ValueError(
+                f"keypoint_check.min_agree must be an integer in 1..history ({self.history}), "
+                f"got {self.min_agree}"
+            )
 
 
 @dataclass(frozen=True)
@@ -112,8 +175,67 @@ class SmootherConfig:
 
 
 @dataclass(frozen=True)
+class ScaleConfig:
+    """The person's scale s = true S-H length / the monocular model's assumed one, estimated
+    online (docs/scale-and-ego.md). The keypoint reading is then modelled as p / s.
+
+    enabled: estimate s (off: the fixed-scale forms, s = 1, exactly as before).
+    initial: prior mean of s (1: the assumed length is right on average).
+    initial_sigma: prior standard deviation of s (about 0.1: men and women differ by 10%,
+        people of one sex by 6%).
+    random_walk_sigma_per_sqrt_s: s drifts as a random walk, sigma * sqrt(dt) per interval
+        (posture, clothing, the keypoints' placement change slowly).
+    teach_max_depth_m: only a used depth reading up to this distance teaches s (the D435i's
+        good range; beyond it the depth's wavy error and overshoot would bias s); other frames
+        use s as a known parameter and do not change it.
+    reset: `new_track` resets s to its prior when the measurement's track id changes to a
+        different id (a new person); `never` keeps it.
+    keypoint_relative: with s estimated, the keypoint noise model's `relative` sigma (the
+        between-people spread is then in the state; what is left is the per-frame part:
+        keypoint jitter, lean); None keeps `keypoint_noise.relative`. A sigma that the
+        measurement carries still overrides the model.
+    """
+
+    enabled: bool = False
+    initial: float = 1.0
+    initial_sigma: float = 0.1
+    random_walk_sigma_per_sqrt_s: float = 0.0005
+    teach_max_depth_m: float = 4.0
+    reset: Literal["new_track", "never"] = "new_track"
+    keypoint_relative: float | None = 0.03
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.initial) and self.initial > 0):
+            raise ValueError(f"scale.initial must be a positive number, got {self.initial}")
+        if not (math.isfinite(self.initial_sigma) and self.initial_sigma > 0):
+            raise ValueError(
+                f"scale.initial_sigma must be a positive number, got {self.initial_sigma}"
+            )
+        rw = self.random_walk_sigma_per_sqrt_s
+        if not (math.isfinite(rw) and rw >= 0):
+            raise ValueError(
+                f"scale.random_walk_sigma_per_sqrt_s must be a number >= 0, got {rw}"
+            )
+        if math.isnan(self.teach_max_depth_m):
+            raise ValueError("scale.teach_max_depth_m must be a number, got nan")
+        rel = self.keypoint_relative
+        if rel is not None and not (math.isfinite(rel) and rel >= 0):
+            raise ValueError(f"scale.keypoint_relative must be a number >= 0, got {rel}")
+        if self.reset not in ("new_track", "never"):
+            raise ValueError(f"scale.reset must be new_track or never, got {self.reset!r}")
+
+
+@dataclass(frozen=True)
 class EstimatorConfig:
-    """The `estimator:` section. `kind` names an entry of `estimators.registry.REGISTRY`."""
+    """The `estimator:` section. `kind` names an entry of `estimators.registry.REGISTRY`.
+
+    scale: the self-calibrating person scale (off by default).
+    use_ego_velocity: add the drone's own velocity along the camera axis
+        (`Measurement.ego_velocity_mps`) to the motion model as a known input; the rate in
+        the state is then the person's own (docs/scale-and-ego.md).
+    keypoint_check: the keypoint cross-checked against a self-consistent depth reading
+        (off by default: the paper has no such check).
+    """
 
     kind: str = "smoother"
     on_bad_stamp: Literal["error", "drop"] = "error"
@@ -122,6 +244,9 @@ class EstimatorConfig:
     keypoint_noise: KeypointNoiseConfig = field(default_factory=KeypointNoiseConfig)
     ekf: EkfConfig = field(default_factory=EkfConfig)
     smoother: SmootherConfig = field(default_factory=SmootherConfig)
+    scale: ScaleConfig = field(default_factory=ScaleConfig)
+    use_ego_velocity: bool = False
+    keypoint_check: KeypointCheckConfig = field(default_factory=KeypointCheckConfig)
 
     def __post_init__(self) -> None:
         if not math.isfinite(self.smoother.lag_s) or self.smoother.lag_s <= 0:

@@ -5,12 +5,24 @@ Each gate answers one question per depth reading: use it, or run only the predic
 
 from __future__ import annotations
 
+import math
 from collections import deque
-from typing import Protocol
+from collections.abc import Iterable
+from typing import TYPE_CHECKING, Protocol
 
 from estimators.config import GateConfig
 
-__all__ = ["ChiSquareGate", "Gate", "NoGate", "PaperDerivativeGate", "make_gate"]
+if TYPE_CHECKING:
+    from estimators.base import EstimatorStats
+
+__all__ = [
+    "ChiSquareGate",
+    "Gate",
+    "LockoutRecovery",
+    "NoGate",
+    "PaperDerivativeGate",
+    "make_gate",
+]
 
 
 class Gate(Protocol):
@@ -100,12 +112,125 @@ class PaperDerivativeGate:
         self._last = None
 
 
-def make_gate(config: GateConfig) -> Gate:
-    """The gate the config names."""
+_Sample = tuple[int, float, float]  # (t_ns, depth_m, innovation variance S m^2)
+
+
+class LockoutRecovery:
+    """Wraps a gate so that it cannot lock the estimator out of its depth for good.
+
+    Gate lock-out: once the estimate has drifted from the truth (dragged by a wrong keypoint,
+    say), every correct depth reading has a large innovation, the gate rejects it, and
+    nothing pulls the estimate back. A run of wrong readings looks different from a run of
+    right ones only in how they relate to each other: sensor outliers are brief (a spike of
+    0.2 s) or scattered, while a lock-out rejects a steady, mutually consistent track.
+
+    So: after `after` consecutive rejections whose readings all lie within `tolerance_sigma`
+    innovation sigmas sqrt(S_i) of the least-squares line through them (a line, not a
+    constant: the person moves), the reading is accepted (counted in `recoveries` and, when
+    given, `stats.gate_recoveries`), and the gate stays in re-anchoring: readings within
+    `tolerance_sigma` sqrt(S) of that line, extrapolated and refitted to the last `after`
+    accepted readings, are accepted although the inner gate rejects them, until the inner
+    gate accepts one itself (the estimate is back on the depth) or a reading leaves the line
+    (it starts a new run of rejections). The inner gate sees every reading, so its own state
+    (the paper gate's history) is kept. sqrt(S) >= the reading's own sigma, so the test is
+    no tighter than the sensor noise; the run length carries the evidence.
+    """
+
+    def __init__(
+        self,
+        inner: Gate,
+        after: int,
+        tolerance_sigma: float,
+        stats: EstimatorStats | None = None,
+    ) -> None:
+        if after < 3:
+            raise ValueError(f"recover_after must be >= 3, got {after}")
+        if not (math.isfinite(tolerance_sigma) and tolerance_sigma > 0):
+            raise ValueError(f"recover_tolerance_sigma must be positive, got {tolerance_sigma}")
+        self.inner = inner
+        self.after = after
+        self.tolerance_sigma = tolerance_sigma
+        self.stats = stats
+        self.recoveries = 0
+        self._rejected: deque[_Sample] = deque(maxlen=after)
+        self._track: deque[_Sample] | None = None  # re-anchoring: the recovered readings
+
+    @property
+    def reanchoring(self) -> bool:
+        """True between a recovery and the inner gate's next acceptance."""
+        return self._track is not None
+
+    def accept(
+        self, t_ns: int, depth_m: float, innovation_m: float, innovation_variance_m2: float
+    ) -> bool:
+        if self.inner.accept(t_ns, depth_m, innovation_m, innovation_variance_m2):
+            self._rejected.clear()
+            self._track = None
+            return True
+        sample = (t_ns, depth_m, innovation_variance_m2)
+        if self._track is not None:
+            if _on_line(self._track, sample, self.tolerance_sigma):
+                self._track.append(sample)
+                return True
+            self._track = None
+        self._rejected.append(sample)
+        if len(self._rejected) < self.after or not _consistent(self._rejected, self.tolerance_sigma):
+            return False
+        self.recoveries += 1
+        if self.stats is not None:
+            self.stats.gate_recoveries += 1
+        self._track = deque(self._rejected, maxlen=self.after)
+        self._rejected.clear()
+        return True
+
+    def reset(self) -> None:
+        self.inner.reset()
+        self._rejected.clear()
+        self._track = None
+
+
+def _line_fit(samples: Iterable[_Sample], t0_ns: int) -> tuple[float, float]:
+    """(a, b) of the least-squares line d = a + b (t - t0) in metres and m/s."""
+    ts = [(t - t0_ns) * 1e-9 for t, _, _ in samples]
+    ds = [d for _, d, _ in samples]
+    n = len(ts)
+    t_mean, d_mean = sum(ts) / n, sum(ds) / n
+    s_tt = sum((t - t_mean) ** 2 for t in ts)
+    s_td = sum((t - t_mean) * (d - d_mean) for t, d in zip(ts, ds, strict=True))
+    b = s_td / s_tt if s_tt > 0.0 else 0.0
+    return d_mean - b * t_mean, b
+
+
+def _consistent(samples: deque[_Sample], tolerance_sigma: float) -> bool:
+    """Every reading within `tolerance_sigma` sqrt(S_i) of the line through all of them."""
+    t0 = samples[0][0]
+    a, b = _line_fit(samples, t0)
+    return all(
+        abs(d - (a + b * (t - t0) * 1e-9)) <= tolerance_sigma * math.sqrt(S)
+        for t, d, S in samples
+    )
+
+
+def _on_line(track: deque[_Sample], sample: _Sample, tolerance_sigma: float) -> bool:
+    """`sample` within `tolerance_sigma` sqrt(S) of the track's line extrapolated to it."""
+    t0 = track[0][0]
+    a, b = _line_fit(track, t0)
+    t, d, S = sample
+    return abs(d - (a + b * (t - t0) * 1e-9)) <= tolerance_sigma * math.sqrt(S)
+
+
+def make_gate(config: GateConfig, stats: EstimatorStats | None = None) -> Gate:
+    """The gate the config names; `chi2` wrapped in `LockoutRecovery` with `config.recover`
+    (recoveries counted in `stats.gate_recoveries` when `stats` is given)."""
     if config.kind == "paper":
         return PaperDerivativeGate(config.paper_factor, config.paper_window)
     if config.kind == "chi2":
-        return ChiSquareGate(config.chi2_threshold)
+        gate: Gate = ChiSquareGate(config.chi2_threshold)
+        if config.recover:
+            gate = LockoutRecovery(
+                gate, config.recover_after, config.recover_tolerance_sigma, stats
+            )
+        return gate
     if config.kind == "none":
         return NoGate()
     raise ValueError(f"unknown gate kind {config.kind!r}; known kinds: chi2, none, paper")

@@ -19,7 +19,7 @@ def depth_sigma_m(config: DepthNoiseConfig, depth_m: float, given_sigma_m: float
     if config.kind == "paper":
         return math.sqrt(config.paper_variance_m2)
     # Stereo depth RMS error: dZ = Z^2 * subpixel / (fx * B) (Intel's D4xx depth RMS formula).
-    stereo_m = depth_m**2 * config.subpixel_px / (config.fx_px * config.baseline_m)
+    stereo_m = depth_m * depth_m * config.subpixel_px / (config.fx_px * config.baseline_m)
     return stereo_m + config.floor_m
 
 

@@ -17,6 +17,15 @@ __all__ = ["COMMANDS", "build_parser", "main"]
 # Subcommand modules under cbgraph.cli, in the order `--help` lists them.
 COMMANDS: tuple[str, ...] = (
     "estimate",
+    "frame",
+    "calibrate",
+    "follow_sim",
+    "online",
+    "run",
+    "make_sample",
+    "demo",
+    "simulate",
+    "eval",
 )
 
 

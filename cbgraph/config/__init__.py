@@ -10,6 +10,11 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from cbgraph.config.loader import ConfigError, build, read_yaml
+from cbgraph.control.config import ControlConfig
+from cbgraph.frontend.config import FrontendConfig
+from cbgraph.online.config import OnlineConfig
+from cbgraph.sim.config import SimConfig
+from cbgraph.sources.config import SourceConfig
 from estimators.config import EstimatorConfig
 from estimators.registry import known_kinds
 
@@ -21,6 +26,11 @@ class Config:
     """The whole configuration. Sections not given in the file keep their defaults."""
 
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+    control: ControlConfig = field(default_factory=ControlConfig)
+    frontend: FrontendConfig = field(default_factory=FrontendConfig)
+    source: SourceConfig = field(default_factory=SourceConfig)
+    online: OnlineConfig = field(default_factory=OnlineConfig)
+    sim: SimConfig = field(default_factory=SimConfig)
     source_file: str = "<defaults>"
 
 

@@ -11,13 +11,11 @@ from typing import Any, TypeVar, Union
 
 import yaml
 
+from cbgraph.errors import ConfigError
+
 __all__ = ["ConfigError", "build", "read_yaml"]
 
 T = TypeVar("T")
-
-
-class ConfigError(ValueError):
-    """A configuration file that cannot be loaded; the message names the file and the key."""
 
 
 def read_yaml(path: Path) -> dict[str, Any]:

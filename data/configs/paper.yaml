@@ -7,6 +7,9 @@ estimator:
     kind: paper          # Algorithm 2: |dz/dt| > 1.25 x |mean of the last 10 dz/dt|
     paper_factor: 1.25
     paper_window: 10
+    recover: false       # beyond the paper (chi2 only): off, as published
+  keypoint_check:
+    enabled: false       # beyond the paper: off, as published
   depth_noise:
     kind: paper
     paper_variance_m2: 0.018

@@ -1,0 +1,114 @@
+"""`cbgraph demo`: simulate one of the paper's scenarios, run the paper's EKF and the smoother
+on it, print the paper's table and write the plot and CSVs."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+__all__ = ["register", "run"]
+
+DEFAULT_SCENARIO = "discrete"
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    from cbgraph.sim.scenarios import SCENARIOS
+
+    p = sub.add_parser(
+        "demo",
+        help="simulate a paper scenario and compare the paper's EKF with the smoother",
+        description="Simulate one scenario (the person, a D435i and the pose network), run the "
+        "paper's EKF (data/configs/paper.yaml) and the smoother (data/configs/default.yaml) on "
+        "the same measurements, print the paper's table (|mean error|, RMSE, std in cm) and "
+        "write distance.png, measurements.csv, truth.csv, estimates_ekf.csv and "
+        "estimates_smoother.csv into --output.",
+    )
+    p.add_argument(
+        "--source", choices=("sim",), default="sim", help="input: a simulated run (default)"
+    )
+    p.add_argument(
+        "--scenario",
+        default=DEFAULT_SCENARIO,
+        choices=list(SCENARIOS),
+        help=f"scenario (default {DEFAULT_SCENARIO})",
+    )
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument(
+        "--output",
+        type=Path,
+        default=Path("cbgraph-demo"),
+        help="output folder (default ./cbgraph-demo)",
+    )
+    p.add_argument(
+        "--max-seconds", type=float, default=None, help="cut the scenario to this many seconds"
+    )
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from cbgraph.config import load_config
+    from cbgraph.io.csv_files import EstimateCsvWriter, MeasurementCsvWriter
+    from cbgraph.metrics import error_stats, online_series, smoothed_series
+    from cbgraph.paths import config_path
+    from cbgraph.plots import plot_distance_and_error
+    from cbgraph.sim import PAPER_FRONTEND, simulate
+    from cbgraph.sim.evaluate import paper_table, raw_series, run_estimator
+    from cbgraph.sim.truth import write_truth_csv
+
+    default = load_config(config_path("default"))
+    paper = load_config(config_path("paper"))
+    sim = simulate(args.scenario, args.seed, default.sim, max_duration_s=args.max_seconds)
+    measurements = sim.measurements(PAPER_FRONTEND)
+    truth = sim.truth_m
+    out: Path = args.output
+    out.mkdir(parents=True, exist_ok=True)
+
+    ekf, _ = run_estimator(paper.estimator, measurements)
+    smoother, _smoother_obj = run_estimator(default.estimator, measurements)
+    raw = raw_series(measurements)
+    ekf_m = online_series(ekf).distance_m
+    sm_on = online_series(smoother).distance_m
+    sm_lag = smoothed_series(smoother, sim.t_ns).distance_m
+    lag = default.estimator.smoother.lag_s
+    rows = [
+        ("keypoint only", error_stats(raw.keypoint_m, truth)),
+        ("depth only", error_stats(raw.depth_m, truth)),
+        ("paper EKF (paper.yaml)", error_stats(ekf_m, truth)),
+        ("smoother, online (default.yaml)", error_stats(sm_on, truth)),
+        (f"smoother, smoothed {lag:g} s later", error_stats(sm_lag, truth)),
+    ]
+
+    with open(out / "measurements.csv", "w", newline="", encoding="utf-8") as h:
+        MeasurementCsvWriter(h).write_all(measurements)
+    write_truth_csv(out / "truth.csv", sim.t_ns, truth)
+    for name, estimates, smoothed in (("ekf", ekf, False), ("smoother", smoother, True)):
+        with open(out / f"estimates_{name}.csv", "w", newline="", encoding="utf-8") as h:
+            writer = EstimateCsvWriter(h, smoothed=smoothed)
+            for e in estimates:
+                writer.write(e)
+    plot = plot_distance_and_error(
+        out / "distance.png",
+        sim.trajectory.t_s,
+        truth,
+        {
+            "keypoint only": raw.keypoint_m,
+            "depth only": raw.depth_m,
+            "paper EKF": ekf_m,
+            "smoother (online)": sm_on,
+            f"smoother (smoothed, {lag:g} s lag)": sm_lag,
+        },
+        title=f"cbgraph demo: {args.scenario}, seed {args.seed}",
+    )
+    ratio = rows[3][1].rmse_m / rows[2][1].rmse_m
+    print(
+        f"scenario {args.scenario}, seed {args.seed}: {sim.n_frames} frames, "
+        f"{sim.trajectory.t_s[-1]:.1f} s, {truth.min():.1f}-{truth.max():.1f} m, "
+        f"person S-H length {sim.person.sh_length_m:.3f} m"
+    )
+    print(paper_table(rows, markdown=False))
+    print(f"smoother / paper EKF RMSE: {ratio:.2f}")
+    print(
+        f"wrote {plot}, {out / 'measurements.csv'}, {out / 'truth.csv'}, "
+        f"{out / 'estimates_ekf.csv'}, {out / 'estimates_smoother.csv'}"
+    )
+    return 0

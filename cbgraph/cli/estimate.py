@@ -1,0 +1,47 @@
+"""`cbgraph estimate`: run the configured estimator over a measurement CSV."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+__all__ = ["register", "run"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser(
+        "estimate",
+        help="run the configured estimator over a measurement CSV",
+        description="Run the estimator over IN.csv (t_ns,keypoint_m,keypoint_sigma_m,depth_m,"
+        "depth_sigma_m) and write one estimate row per input row to OUT.csv.",
+    )
+    p.add_argument("--config", type=Path, default=None, help="YAML config (default: data/configs/default.yaml)")
+    p.add_argument("--measurements", type=Path, required=True, help="input measurement CSV")
+    p.add_argument("--output", type=Path, required=True, help="output estimate CSV")
+    p.add_argument("--estimator", default=None, help="override estimator.kind (ekf, smoother)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from cbgraph.config import load_config, with_estimator
+    from cbgraph.io.csv_files import EstimateCsvWriter, read_measurements
+    from estimators.registry import create
+
+    config = with_estimator(load_config(args.config), args.estimator)
+    data = read_measurements(args.measurements)
+    estimator = create(config.estimator)
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    with open(args.output, "w", newline="", encoding="utf-8") as handle:
+        writer = EstimateCsvWriter(handle, smoothed=config.estimator.kind == "smoother")
+        for m in data.measurements:
+            writer.write(estimator.update(m))
+    for cell in data.bad_cells:
+        print(f"{args.measurements}: {cell}: read as a missing reading", file=sys.stderr)
+    s = estimator.stats
+    print(
+        f"{len(data.measurements)} rows -> {args.output} ({config.estimator.kind}); "
+        f"bad cells {len(data.bad_cells)}, depth used {s.depth_used}, gated {s.depth_gated}, "
+        f"dropped stamps {s.dropped_stamps}, solver recoveries {s.solver_recoveries}"
+    )
+    return 0

@@ -1,0 +1,377 @@
+"""From one person's keypoints and the aligned depth image to an `estimators.Measurement`.
+
+One `Measurement` per frame whatever happened: with no person both halves are None, with
+no S-H line both are None too, and each missing half has its reason in the `FrameReport`
+and a count in `FrontendCounters`. Pure numpy.
+
+Depth must be aligned to colour pixel for pixel. `register_depth_to_color` aligns a depth
+image taken by another camera (RealSense depth and colour sensors) given both intrinsics
+and the extrinsics; depth of another size than colour without registration is an error.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cbgraph.camera import CameraIntrinsics
+from cbgraph.frontend.config import FrontendConfig
+from cbgraph.frontend.monocular import MonocularEstimate, MonocularModel, build_model
+from cbgraph.frontend.shline import (
+    DepthSamples,
+    ShLine,
+    ShLineMissing,
+    depth_sigma_from_samples,
+    sample_depth_along_line,
+    sh_line_from_keypoints,
+)
+from estimators.config import DepthNoiseConfig
+from estimators.records import Measurement
+
+__all__ = [
+    "FrameReport",
+    "FrontendCounters",
+    "MeasurementBuilder",
+    "PersonAnalysis",
+    "PersonObservation",
+    "check_depth_matches",
+    "register_depth_to_color",
+]
+
+
+@dataclass(frozen=True)
+class PersonObservation:
+    """One person as the pose network saw them.
+
+    box_xyxy_px: (x0, y0, x1, y1) box, pixels. score: detection confidence.
+    keypoints_xy_px: (17, 2) COCO keypoints, pixels. keypoint_conf: (17,) confidences.
+    track_id: the tracker's id, None when untracked.
+    """
+
+    box_xyxy_px: tuple[float, float, float, float]
+    score: float
+    keypoints_xy_px: NDArray[np.float64]
+    keypoint_conf: NDArray[np.float64]
+    track_id: int | None = None
+
+    @property
+    def box_height_px(self) -> float:
+        return self.box_xyxy_px[3] - self.box_xyxy_px[1]
+
+    @property
+    def box_center_px(self) -> tuple[float, float]:
+        x0, y0, x1, y1 = self.box_xyxy_px
+        return ((x0 + x1) / 2.0, (y0 + y1) / 2.0)
+
+
+@dataclass(frozen=True)
+class PersonAnalysis:
+    """Everything the front end computed for one person (`cbgraph frame` prints it).
+
+    line / line_missing: the S-H line or why there is none.
+    samples: depth samples along the line (None without a line or depth image).
+    depth_m, depth_sigma_m: the configured statistic and its sigma, or None with
+        `depth_reason` saying why.
+    monocular: the configured model's estimate; `all_monocular`: every model's.
+    """
+
+    person: PersonObservation
+    line: ShLine | None
+    line_missing: ShLineMissing | None
+    samples: DepthSamples | None
+    depth_m: float | None
+    depth_sigma_m: float | None
+    depth_reason: str | None
+    monocular: MonocularEstimate | None
+    all_monocular: tuple[MonocularEstimate, ...] = ()
+
+
+@dataclass(frozen=True)
+class FrameReport:
+    """One frame's `Measurement` and what produced it (`analysis` None: no person)."""
+
+    measurement: Measurement
+    analysis: PersonAnalysis | None
+
+    @property
+    def keypoint_reason(self) -> str | None:
+        a = self.analysis
+        if a is None:
+            return "no person"
+        if a.line is None:
+            return a.line_missing.detail if a.line_missing else "no S-H line"
+        if a.monocular is not None and not a.monocular.ok:
+            return a.monocular.reason
+        return None
+
+    @property
+    def depth_reason(self) -> str | None:
+        a = self.analysis
+        if a is None:
+            return "no person"
+        if a.line is None:
+            return a.line_missing.detail if a.line_missing else "no S-H line"
+        return a.depth_reason
+
+
+@dataclass
+class FrontendCounters:
+    """What the front end could not measure, frame by frame (explicit, counted fallbacks)."""
+
+    frames: int = 0
+    no_person: int = 0
+    no_line: int = 0
+    partial_line: int = 0
+    keypoint_missing: int = 0
+    depth_missing: int = 0
+    line_missing_reasons: dict[str, int] = field(default_factory=dict)
+
+
+def check_depth_matches(depth_shape: tuple[int, ...], color_shape: tuple[int, int]) -> None:
+    """Raise a clear `InputError` unless the depth image is (H, W) of the colour image."""
+    from cbgraph.frontend.errors import InputError
+
+    if len(depth_shape) != 2:
+        raise InputError(f"depth image must be 2-D (H, W), got shape {tuple(depth_shape)}")
+    if tuple(depth_shape) != tuple(color_shape):
+        h, w = depth_shape
+        raise InputError(
+            f"depth image is {w}x{h} px but the colour image is {color_shape[1]}x{color_shape[0]} px: "
+            "give depth aligned to colour, or register it with register_depth_to_color "
+            "(needs the depth and colour intrinsics and the colour_T_depth extrinsics)"
+        )
+
+
+class MeasurementBuilder:
+    """Turns a target observation and an aligned depth image into a `FrameReport`.
+
+    Args:
+        config: the `frontend:` section.
+        intrinsics: the colour camera's (depth is aligned to it).
+        depth_noise: the sensor model for the per-frame depth sigma (the estimator's
+            `depth_noise` section, so both speak of the same sensor).
+    """
+
+    def __init__(
+        self,
+        config: FrontendConfig,
+        intrinsics: CameraIntrinsics,
+        depth_noise: DepthNoiseConfig | None = None,
+    ) -> None:
+        self.config = config
+        self.intrinsics = intrinsics
+        self.depth_noise = depth_noise or DepthNoiseConfig()
+        self.model: MonocularModel = build_model(config.monocular)
+        self.models: tuple[MonocularModel, ...] = tuple(
+            build_model(config.monocular, k) for k in ("pinhole", "paper")
+        )
+        self.counters = FrontendCounters()
+
+    def analyse(
+        self,
+        person: PersonObservation,
+        depth_m: NDArray[np.floating] | None,
+        *,
+        all_models: bool = False,
+    ) -> PersonAnalysis:
+        """S-H line, depth along it and the monocular distance of one person."""
+        cfg = self.config
+        found = sh_line_from_keypoints(
+            person.keypoints_xy_px,
+            person.keypoint_conf,
+            cfg.shline.min_confidence,
+            on_partial=cfg.shline.on_partial,
+            image_shape=(self.intrinsics.height_px, self.intrinsics.width_px),
+        )
+        if isinstance(found, ShLineMissing):
+            return PersonAnalysis(person, None, found, None, None, None, found.detail, None)
+        line = found
+        fx = self.intrinsics.fx_px
+        mono = self.model.estimate(line.sh_px, fx)
+        every = tuple(m.estimate(line.sh_px, fx) for m in self.models) if all_models else ()
+        samples: DepthSamples | None = None
+        depth: float | None = None
+        sigma: float | None = None
+        reason: str | None = None
+        if depth_m is None:
+            reason = "no depth image"
+        else:
+            d = cfg.depth
+            samples = sample_depth_along_line(
+                depth_m,
+                line,
+                samples=d.samples,
+                band_px=d.band_px,
+                min_m=d.min_m,
+                max_m=d.max_m,
+                min_samples=d.min_samples,
+                max_samples=d.max_samples,
+            )
+            if samples.n_valid < d.min_valid:
+                reason = (
+                    f"{samples.n_valid} valid depth samples of {samples.n_total} "
+                    f"(fewer than min_valid {d.min_valid}; {samples.n_zero} zero, "
+                    f"{samples.n_out_of_range} out of range, {samples.n_outside} outside)"
+                )
+            else:
+                depth = samples.statistic(d.statistic, d.trim_fraction)
+                assert depth is not None
+                sigma = depth_sigma_from_samples(samples, depth, d.statistic, self.depth_noise)
+        return PersonAnalysis(person, line, None, samples, depth, sigma, reason, mono, every)
+
+    def build(
+        self,
+        t_ns: int,
+        person: PersonObservation | None,
+        depth_m: NDArray[np.floating] | None,
+    ) -> FrameReport:
+        """The frame's `Measurement` (always one) with the analysis behind it.
+
+        Raises:
+            InputError: depth of another size than the colour intrinsics.
+        """
+        c = self.counters
+        c.frames += 1
+        if depth_m is not None:
+            check_depth_matches(
+                np.shape(depth_m), (self.intrinsics.height_px, self.intrinsics.width_px)
+            )
+        if person is None:
+            c.no_person += 1
+            c.keypoint_missing += 1
+            c.depth_missing += 1
+            return FrameReport(Measurement(t_ns=t_ns), None)
+        a = self.analyse(person, depth_m)
+        min_conf = float(
+            min(person.keypoint_conf[i] for i in (5, 6, 11, 12))
+            if a.line is None
+            else a.line.min_confidence
+        )
+        if a.line is None:
+            c.no_line += 1
+            c.keypoint_missing += 1
+            c.depth_missing += 1
+            key = a.line_missing.reason if a.line_missing else "unknown"
+            c.line_missing_reasons[key] = c.line_missing_reasons.get(key, 0) + 1
+            m = Measurement(t_ns=t_ns, keypoint_confidence=min_conf, track_id=person.track_id)
+            return FrameReport(m, a)
+        if a.line.partial:
+            c.partial_line += 1
+        mono = a.monocular
+        keypoint_m = mono.distance_m if mono is not None else None
+        keypoint_sigma = (
+            mono.sigma_m if mono is not None and self.config.monocular.sigma == "model" else None
+        )
+        if keypoint_m is None:
+            c.keypoint_missing += 1
+            keypoint_sigma = None
+        if a.depth_m is None:
+            c.depth_missing += 1
+        depth_sigma = a.depth_sigma_m if self.config.depth.sigma == "samples" else None
+        m = Measurement(
+            t_ns=t_ns,
+            keypoint_m=keypoint_m,
+            keypoint_sigma_m=keypoint_sigma,
+            depth_m=a.depth_m,
+            depth_sigma_m=depth_sigma if a.depth_m is not None else None,
+            sh_px=a.line.sh_px,
+            depth_valid_count=a.samples.n_valid if a.samples is not None else 0,
+            keypoint_confidence=min_conf,
+            track_id=person.track_id,
+        )
+        return FrameReport(m, a)
+
+
+def _as_matrix(
+    name: str, value: NDArray[np.floating], shape: tuple[int, int]
+) -> NDArray[np.float64]:
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
+    return arr
+
+
+def register_depth_to_color(
+    depth_m: NDArray[np.floating],
+    depth_K: NDArray[np.floating],
+    color_K: NDArray[np.floating],
+    color_T_depth: NDArray[np.floating],
+    color_shape: tuple[int, int],
+) -> NDArray[np.float64]:
+    """Depth re-projected into the colour camera, pixel for pixel, metres (0 = no depth).
+
+    Each valid depth pixel is back-projected with `depth_K`, moved by `color_T_depth`
+    (4x4, depth frame to colour frame, metres) and its footprint (the projections of its
+    two opposite corners) is filled in the colour image; where footprints overlap the
+    nearest depth wins (a z-buffer). This is what RealSense's `rs2::align` does.
+
+    Args:
+        depth_m: (h, w) depth, metres, 0 or NaN = invalid.
+        depth_K, color_K: 3x3 intrinsic matrices, pixels.
+        color_T_depth: 4x4 rigid transform from the depth to the colour camera frame.
+        color_shape: (H, W) of the colour image.
+    """
+    depth = np.asarray(depth_m, dtype=np.float64)
+    if depth.ndim != 2:
+        raise ValueError(f"depth image must be 2-D (H, W), got shape {depth.shape}")
+    Kd = _as_matrix("depth_K", depth_K, (3, 3))
+    Kc = _as_matrix("color_K", color_K, (3, 3))
+    T = _as_matrix("color_T_depth", color_T_depth, (4, 4))
+    H, W = int(color_shape[0]), int(color_shape[1])
+    v, u = np.nonzero(np.isfinite(depth) & (depth > 0))
+    z = depth[v, u]
+    out = np.full(H * W, np.inf)
+    if z.size:
+        corners = []
+        for du in (-0.5, 0.5):
+            # Back-project the pixel corner at depth z, move to the colour frame, project.
+            x = (u + du - Kd[0, 2]) / Kd[0, 0] * z
+            y = (v + du - Kd[1, 2]) / Kd[1, 1] * z
+            p = T[:3, :3] @ np.vstack([x, y, z]) + T[:3, 3:4]
+            zc = p[2]
+            corners.append((Kc[0, 0] * p[0] / zc + Kc[0, 2], Kc[1, 1] * p[1] / zc + Kc[1, 2], zc))
+        (x0, y0, z0), (x1, y1, z1) = corners
+        zc = (z0 + z1) / 2.0
+        front = zc > 0
+        # Colour pixel j (centre j, spanning [j - 0.5, j + 0.5)) is filled when its centre
+        # lies in the footprint [lo, hi): j = ceil(lo) .. ceil(hi) - 1.
+        eps = 1e-9
+        cx0 = np.ceil(np.minimum(x0, x1) - eps).astype(np.int64)
+        cx1 = np.ceil(np.maximum(x0, x1) - eps).astype(np.int64) - 1
+        cy0 = np.ceil(np.minimum(y0, y1) - eps).astype(np.int64)
+        cy1 = np.ceil(np.maximum(y0, y1) - eps).astype(np.int64) - 1
+        # A footprint with no pixel centre inside still fills the pixel its centre falls in.
+        mx = np.rint((x0 + x1) / 2.0).astype(np.int64)
+        my = np.rint((y0 + y1) / 2.0).astype(np.int64)
+        small_x, small_y = cx1 < cx0, cy1 < cy0
+        cx0[small_x], cx1[small_x] = mx[small_x], mx[small_x]
+        cy0[small_y], cy1[small_y] = my[small_y], my[small_y]
+        span_x = int(np.max(cx1 - cx0)) + 1 if front.any() else 0
+        span_y = int(np.max(cy1 - cy0)) + 1 if front.any() else 0
+        span_x, span_y = min(span_x, 16), min(span_y, 16)
+        for dy in range(span_y):
+            for dx in range(span_x):
+                cols = cx0 + dx
+                rows = cy0 + dy
+                ok = (
+                    front
+                    & (cols <= cx1)
+                    & (rows <= cy1)
+                    & (cols >= 0)
+                    & (cols < W)
+                    & (rows >= 0)
+                    & (rows < H)
+                )
+                np.minimum.at(out, rows[ok] * W + cols[ok], zc[ok])
+    out[~np.isfinite(out)] = 0.0
+    return out.reshape(H, W)
+
+
+def depth_from_png(raw: NDArray[np.integer], depth_scale_m: float) -> NDArray[np.float64]:
+    """A 16-bit depth PNG's values times `depth_scale_m` (0.001 for millimetres), metres."""
+    if not (math.isfinite(depth_scale_m) and depth_scale_m > 0):
+        raise ValueError(f"depth scale must be a positive number, got {depth_scale_m}")
+    return np.asarray(raw, dtype=np.float64) * depth_scale_m

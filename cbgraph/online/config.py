@@ -1,0 +1,107 @@
+"""The `online:` section: the real-time loop's staleness rules, telemetry window, live
+sources (RealSense, replay, simulation) and the ROS 2 node's topics."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+__all__ = ["OnlineConfig", "RealSenseConfig", "Ros2Config"]
+
+
+def _positive(obj: object, names: tuple[str, ...]) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} must be a positive number, got {value!r}")
+
+
+@dataclass(frozen=True)
+class RealSenseConfig:
+    """A live RealSense: colour (bgr8) and depth (z16) streams, depth aligned to colour.
+
+    serial: the device's serial number ("" takes the first device found).
+    width_px, height_px, fps: the stream profile requested for both streams.
+    wait_timeout_ms: how long one wait for a frameset may block before it counts as a
+        timeout (the runner's own `stale_after_s` decides when outputs turn stale).
+    """
+
+    serial: str = ""
+    width_px: int = 640
+    height_px: int = 480
+    fps: int = 30
+    wait_timeout_ms: int = 1000
+
+    def __post_init__(self) -> None:
+        _positive(self, ("width_px", "height_px", "fps", "wait_timeout_ms"))
+
+
+@dataclass(frozen=True)
+class Ros2Config:
+    """Topics and timing of the ROS 2 node (`cbgraph.online.ros2_node`).
+
+    The defaults are realsense2_camera 4.x's names with `align_depth.enable:=true`.
+    sync_slop_s: ApproximateTimeSynchronizer's slop between colour and depth, seconds.
+    sync_queue_size: its queue of candidate messages per topic.
+    diagnostics_period_s: how often `/diagnostics` is published, seconds.
+    """
+
+    color_topic: str = "/camera/camera/color/image_raw"
+    depth_topic: str = "/camera/camera/aligned_depth_to_color/image_raw"
+    camera_info_topic: str = "/camera/camera/color/camera_info"
+    range_topic: str = "~/range"
+    estimate_topic: str = "~/estimate"
+    diagnostics_topic: str = "/diagnostics"
+    frame_id: str = ""
+    sync_slop_s: float = 0.02
+    sync_queue_size: int = 10
+    diagnostics_period_s: float = 1.0
+    min_range_m: float = 0.26
+    max_range_m: float = 20.0
+    field_of_view_rad: float = 1.204  # D435 colour HFOV, about 69 deg
+
+    def __post_init__(self) -> None:
+        _positive(self, ("sync_slop_s", "sync_queue_size", "diagnostics_period_s", "max_range_m"))
+
+
+@dataclass(frozen=True)
+class OnlineConfig:
+    """The real-time loop (see docs/online.md).
+
+    stale_after_s: with no new frame for this long, the loop emits a stale output (the last
+        good estimate, its variance grown) and does so again every `stale_after_s`.
+    max_reading_age_s: an estimate is fresh only while the newest reading it used (depth or
+        keypoint) is at most this old; past it outputs are marked stale (`no_reading`).
+    stale_rate_sigma_mps: the rate uncertainty added to a held stale estimate on top of its
+        last rate, m/s.
+    stale_accel_sigma_mps2: white-acceleration density used to grow a stale estimate's
+        variance, m/s^2.
+    telemetry_window: per-stage latencies kept for the quantiles (a ring buffer; memory is
+        fixed whatever the run length).
+    sim_rate_hz: frame rate of `--source sim`.
+    replay_speed: bag replay speed (1.0 = the recorded rate; 2.0 = twice as fast).
+    """
+
+    stale_after_s: float = 0.3
+    max_reading_age_s: float = 0.5
+    stale_rate_sigma_mps: float = 0.5
+    stale_accel_sigma_mps2: float = 1.0
+    telemetry_window: int = 4096
+    sim_rate_hz: float = 30.0
+    replay_speed: float = 1.0
+    realsense: RealSenseConfig = field(default_factory=RealSenseConfig)
+    ros2: Ros2Config = field(default_factory=Ros2Config)
+
+    def __post_init__(self) -> None:
+        _positive(
+            self,
+            (
+                "stale_after_s",
+                "max_reading_age_s",
+                "telemetry_window",
+                "sim_rate_hz",
+                "replay_speed",
+            ),
+        )
+        if self.stale_rate_sigma_mps < 0 or self.stale_accel_sigma_mps2 < 0:
+            raise ValueError("stale_rate_sigma_mps and stale_accel_sigma_mps2 must be >= 0")

@@ -1,0 +1,115 @@
+"""Front ends for the online loop (the `runner.FrontEnd` protocol) over the team's front end.
+
+- `VisionFrontEnd`: camera frames (`cbgraph.sources.bag.Frame`: bag replay, RealSense, ROS)
+  through `cbgraph.frontend.runner.VisionFrontend` (pose network, tracking, target lock,
+  S-H line, depth). Its network calls are timed and their failures raised as `NetworkError`.
+- `SimFrameFrontEnd`: the simulation's raw frames (keypoints + aligned depth) through the
+  same S-H line and depth code (`cbgraph.sim.run.measurement_from_frame`), no network.
+- `runner.MeasurementFrontEnd`: frames that already are measurements.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+from cbgraph.errors import InputError
+from cbgraph.online.errors import NetworkError
+from cbgraph.online.runner import FrontEnd, MeasurementFrontEnd
+from estimators.records import Measurement
+
+__all__ = ["SimFrameFrontEnd", "VisionFrontEnd", "build_front_end"]
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+class VisionFrontEnd:
+    """`VisionFrontend` per frame.
+
+    Args:
+        config: the whole `Config` (its `frontend` and `estimator.depth_noise` sections).
+        intrinsics: the colour camera's, when known up front: the network loads now.
+            Otherwise it loads on the first frame (which is then slow).
+    """
+
+    def __init__(self, config: Any, intrinsics: Any = None) -> None:
+        self.config = config
+        self.last_network_ns = 0
+        self.vision: Any = None
+        self.network_failures = 0
+        if intrinsics is not None:
+            self._build(intrinsics)
+
+    def _timed(self, fn: F) -> F:
+        @functools.wraps(fn)
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            start = time.perf_counter_ns()
+            try:
+                return fn(*args, **kwargs)
+            except InputError:
+                raise
+            except Exception as exc:  # the network's own failure, reported as such
+                self.network_failures += 1
+                raise NetworkError(f"pose network failed: {type(exc).__name__}: {exc}") from exc
+            finally:
+                self.last_network_ns += time.perf_counter_ns() - start
+
+        return wrapper  # type: ignore[return-value]
+
+    def _build(self, intrinsics: Any) -> Any:
+        from cbgraph.frontend.measurement import MeasurementBuilder
+        from cbgraph.frontend.runner import VisionFrontend
+
+        if self.vision is None:
+            vision = VisionFrontend(
+                self.config.frontend, intrinsics, self.config.estimator.depth_noise
+            )
+            # Time every network call of the front end (detection/tracking, pose on crops).
+            vision.people = self._timed(vision.people)
+            vision.pose.pose_on_crop = self._timed(vision.pose.pose_on_crop)
+            self.vision = vision
+        elif self.vision.intrinsics != intrinsics:
+            # A new camera_info (another resolution): rebuild what depends on it.
+            self.vision.intrinsics = intrinsics
+            self.vision.builder = MeasurementBuilder(
+                self.config.frontend, intrinsics, self.config.estimator.depth_noise
+            )
+        return self.vision
+
+    def measure(self, frame: Any, t_ns: int) -> Measurement:
+        vision = self._build(frame.intrinsics)
+        result = vision.process(t_ns, frame.color, frame.depth_m)
+        measurement: Measurement = result.report.measurement
+        return measurement
+
+
+class SimFrameFrontEnd:
+    """`cbgraph.sim.run.SimFrame`s through the front end's S-H line and depth sampling."""
+
+    last_network_ns = 0
+
+    def __init__(self, config: Any) -> None:
+        self.frontend_config = config.frontend
+
+    def measure(self, frame: Any, t_ns: int) -> Measurement:
+        from dataclasses import replace
+
+        from cbgraph.sim.run import measurement_from_frame
+
+        m = measurement_from_frame(frame, self.frontend_config)
+        return m if m.t_ns == t_ns else replace(m, t_ns=t_ns)
+
+
+def build_front_end(config: Any, kind: str = "camera") -> FrontEnd:
+    """The front end for a source kind: `camera` (real images), `sim_frames`, `measurements`."""
+    if kind == "camera":
+        return VisionFrontEnd(config)
+    if kind == "sim_frames":
+        return SimFrameFrontEnd(config)
+    if kind == "measurements":
+        return MeasurementFrontEnd()
+    raise ValueError(
+        f"unknown front end kind {kind!r}; known kinds: camera, measurements, sim_frames"
+    )

@@ -1,0 +1,346 @@
+"""The real-time loop: newest frame -> front end -> estimator -> sinks, with telemetry and
+explicit, counted handling of every fault (see docs/online.md).
+
+Per frame the loop takes the newest arrival from its `Feed` (older ones are skipped and
+counted), checks the frame, runs the network and the rest of the front end
+(`FrontEnd.measure`, which reports its network time), updates the estimator with the frame's own stamp, and hands an
+`OnlineOutput` to each sink. Each stage's latency goes to `LatencyTelemetry`.
+
+Faults never stop the loop and never pass a stale distance off as fresh: the output is the
+last good estimate marked stale, its variance grown with its age, and the loop carries on
+with the next frame.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Iterable
+from typing import Any, Protocol
+
+import numpy as np
+
+from cbgraph.camera import CameraIntrinsics
+from cbgraph.errors import InputError
+from cbgraph.online.clock import Clock, MonotonicClock
+from cbgraph.online.config import OnlineConfig
+from cbgraph.online.errors import CorruptFrameError, NetworkError
+from cbgraph.online.feed import Arrival, Feed
+from cbgraph.online.records import OnlineOutput, Reason, grow_stale
+from cbgraph.online.telemetry import LatencyTelemetry, format_summary
+from estimators.base import Estimator
+from estimators.records import Estimate, Measurement
+
+__all__ = [
+    "FrontEnd",
+    "MeasurementFrontEnd",
+    "OnlineRunner",
+    "Sink",
+    "validate_frame",
+]
+
+Sink = Callable[[OnlineOutput], None]
+
+
+class FrontEnd(Protocol):
+    """The front end: one `Measurement` per frame.
+
+    `last_network_ns` is how long the last `measure` spent in the network (0 without one);
+    the loop books it as the `network` stage and the rest of `measure` as `frontend`. A
+    failure inside the network is raised as `NetworkError`, a bad frame as `InputError`.
+    """
+
+    last_network_ns: int
+
+    def measure(self, frame: Any, t_ns: int) -> Measurement:
+        """The frame's `Measurement`, stamped `t_ns`."""
+        ...
+
+
+class MeasurementFrontEnd:
+    """For sources whose frames already are `Measurement`s (the simulation's measurement
+    stream, the soak): no network; the measurement passes through with the arrival's stamp."""
+
+    last_network_ns = 0
+
+    def measure(self, frame: Any, t_ns: int) -> Measurement:
+        if not isinstance(frame, Measurement):
+            raise CorruptFrameError(f"expected a Measurement, got {type(frame).__name__}")
+        if frame.t_ns != t_ns:
+            return dataclasses.replace(frame, t_ns=t_ns)
+        return frame
+
+
+def validate_frame(frame: Any) -> None:
+    """Reject a camera frame that cannot be used (`CorruptFrameError` says why).
+
+    A `color` array must be HxWx3 uint8; a `depth_m` array HxW float, finite, of the
+    colour's size; `intrinsics` of the image's size. `cbgraph.sources.bag.Frame` (replay,
+    RealSense, ROS) has all three, the simulation's `SimFrame` only depth; a `Measurement`
+    passes unchecked.
+    """
+    if isinstance(frame, Measurement):
+        return
+    color = getattr(frame, "color", None)
+    depth = getattr(frame, "depth_m", None)
+    size: tuple[int, ...] | None = None
+    if color is not None:
+        if not isinstance(color, np.ndarray) or color.ndim != 3 or color.shape[2] != 3:
+            raise CorruptFrameError(
+                f"colour must be an HxWx3 array, got shape {getattr(color, 'shape', None)}"
+            )
+        if color.dtype != np.uint8:
+            raise CorruptFrameError(f"colour must be uint8, got {color.dtype}")
+        size = color.shape[:2]
+    if depth is not None:
+        if not isinstance(depth, np.ndarray) or depth.ndim != 2:
+            raise CorruptFrameError(
+                f"depth must be an HxW array, got shape {getattr(depth, 'shape', None)}"
+            )
+        if size is not None and depth.shape != size:
+            raise CorruptFrameError(f"depth shape {depth.shape} does not match colour {size}")
+        if depth.dtype.kind != "f":
+            raise CorruptFrameError(f"depth must be float metres, got {depth.dtype}")
+        if not np.isfinite(depth).all():
+            raise CorruptFrameError("depth holds NaN or infinite values")
+        size = depth.shape
+    intrinsics = getattr(frame, "intrinsics", None)
+    if (
+        size is not None
+        and isinstance(intrinsics, CameraIntrinsics)
+        and (
+            intrinsics.height_px,
+            intrinsics.width_px,
+        )
+        != size
+    ):
+        raise CorruptFrameError(
+            f"intrinsics are for {intrinsics.width_px}x{intrinsics.height_px}, the image is "
+            f"{size[1]}x{size[0]}"
+        )
+
+
+class OnlineRunner:
+    """The online loop over one feed, front end and estimator.
+
+    Args:
+        feed: where frames come from (`ThreadedFeed` live, `ScheduledFeed` in tests).
+        front_end: the two-stage front end.
+        estimator: from `estimators.registry.create`.
+        config: the `online:` section.
+        clock: the loop's clock; must be the clock the feed's `capture_ns` uses.
+        sinks: called with every output, fresh or stale, in order.
+        validate: frame check before the front end (default `validate_frame`).
+
+    Counters (in `telemetry.counters()`): frames (processed), fresh, stale, each fault
+    reason, and the feed's skipped frames in `summary()`.
+    """
+
+    def __init__(
+        self,
+        feed: Feed,
+        front_end: FrontEnd,
+        estimator: Estimator,
+        *,
+        config: OnlineConfig | None = None,
+        clock: Clock | None = None,
+        sinks: Iterable[Sink] = (),
+        validate: Callable[[Any], None] = validate_frame,
+    ) -> None:
+        self.feed = feed
+        self.front_end = front_end
+        self.estimator = estimator
+        self.config = config if config is not None else OnlineConfig()
+        self.clock: Clock = clock if clock is not None else MonotonicClock()
+        self.sinks = list(sinks)
+        self.validate = validate
+        self.telemetry = LatencyTelemetry(self.config.telemetry_window)
+        self.last_errors: dict[str, str] = {}
+        self._stale_after_ns = int(self.config.stale_after_s * 1e9)
+        self._max_reading_age_ns = int(self.config.max_reading_age_s * 1e9)
+        self._start_ns = self.clock.now_ns()
+        self._last_good: tuple[Estimate, int] | None = None  # (estimate, capture_ns)
+        self._last_reading_t_ns: int | None = None
+        self._last_t_ns: int | None = None
+
+    # --- the loop ------------------------------------------------------------------------
+
+    def step(self) -> OnlineOutput | None:
+        """One turn: the next frame's output, a stale output after `stale_after_s` without
+        frames, or None once the feed is finished."""
+        arrival = self.feed.take(self._stale_after_ns)
+        if arrival is None:
+            if self.feed.finished:
+                return None
+            return self._fault("no_frames", None, f"no frame for {self.config.stale_after_s:.3f} s")
+        return self._process(arrival)
+
+    def run(
+        self,
+        *,
+        duration_s: float | None = None,
+        max_outputs: int | None = None,
+        should_stop: Callable[[], bool] | None = None,
+    ) -> int:
+        """Step until the feed ends, `duration_s` of clock time passed, `max_outputs` were
+        made, or `should_stop()` is true. Returns the number of outputs."""
+        end_ns = None if duration_s is None else self._start_ns + int(duration_s * 1e9)
+        outputs = 0
+        while True:
+            if should_stop is not None and should_stop():
+                break
+            if end_ns is not None and self.clock.now_ns() >= end_ns:
+                break
+            if max_outputs is not None and outputs >= max_outputs:
+                break
+            if self.step() is None:
+                break
+            outputs += 1
+        return outputs
+
+    def _process(self, arrival: Arrival) -> OnlineOutput:
+        clock = self.clock
+        t_take = clock.now_ns()
+        frame = arrival.frame
+        if self._last_t_ns is not None and arrival.t_ns <= self._last_t_ns:
+            # A camera restart or a looped bag: the estimator would refuse the stamp.
+            self.estimator.reset()
+            self.telemetry.count("stamp_resets")
+        self._last_t_ns = arrival.t_ns
+        try:
+            self.validate(frame)
+        except InputError as exc:
+            return self._fault("corrupt_frame", arrival, str(exc))
+        t0 = clock.now_ns()
+        front_end = self.front_end
+        front_end.last_network_ns = 0
+        try:
+            measurement = front_end.measure(frame, arrival.t_ns)
+        except InputError as exc:
+            return self._fault("corrupt_frame", arrival, str(exc))
+        except NetworkError as exc:
+            return self._fault("network_error", arrival, str(exc))
+        except Exception as exc:  # a front-end failure must not stop the loop; counted
+            return self._fault("frontend_error", arrival, f"{type(exc).__name__}: {exc}")
+        t2 = clock.now_ns()
+        network_ns = min(int(front_end.last_network_ns), t2 - t0)
+        try:
+            estimate = self.estimator.update(measurement)
+        except Exception as exc:  # e.g. gtsam's IndeterminantLinearSystem: reset, recover
+            self.estimator.reset()
+            self._last_reading_t_ns = None
+            return self._fault("estimator_error", arrival, f"{type(exc).__name__}: {exc}")
+        t3 = clock.now_ns()
+        reason = self._freshness(estimate, arrival.t_ns)
+        if reason == "":
+            self._last_good = (estimate, arrival.capture_ns)
+            self.telemetry.count("fresh")
+        else:
+            self.telemetry.count("stale")
+            self.telemetry.count(reason)
+        output = OnlineOutput(
+            estimate=estimate,
+            emitted_ns=t3,
+            age_ns=t3 - arrival.capture_ns,
+            stale=reason != "",
+            reason=reason,
+            frame_t_ns=arrival.t_ns,
+        )
+        for sink in self.sinks:
+            sink(output)
+        t4 = clock.now_ns()
+        self.telemetry.count("frames")
+        if estimate.depth_gated:
+            self.telemetry.count("gate_rejections")
+        self.telemetry.record(
+            {
+                "capture": t_take - arrival.capture_ns,
+                "network": network_ns,
+                "frontend": t2 - t0 - network_ns,
+                "estimator": t3 - t2,
+                "output": t4 - t3,
+                "total": t4 - arrival.capture_ns,
+            }
+        )
+        return output
+
+    def _freshness(self, estimate: Estimate, t_ns: int) -> Reason:
+        if estimate.dropped:
+            return "dropped_stamp"
+        if not estimate.initialized:
+            return "not_initialized"
+        if estimate.depth_used or estimate.keypoint_used:
+            self._last_reading_t_ns = t_ns
+        if self._last_reading_t_ns is None:
+            return "not_initialized"
+        if t_ns - self._last_reading_t_ns > self._max_reading_age_ns:
+            return "no_reading"
+        return ""
+
+    def _fault(self, reason: Reason, arrival: Arrival | None, message: str) -> OnlineOutput:
+        """The last good estimate, held and marked stale, after a fault."""
+        now = self.clock.now_ns()
+        self.telemetry.count(reason)
+        self.telemetry.count("stale")
+        self.last_errors[reason] = message
+        if self._last_good is not None:
+            good, capture_ns = self._last_good
+            age_ns = now - capture_ns
+            estimate = grow_stale(
+                good,
+                age_ns * 1e-9,
+                rate_sigma_mps=self.config.stale_rate_sigma_mps,
+                accel_sigma_mps2=self.config.stale_accel_sigma_mps2,
+            )
+        else:
+            t_ns = arrival.t_ns if arrival is not None else (self._last_t_ns or 0)
+            estimate = Estimate.uninitialized(t_ns)
+            age_ns = now - (arrival.capture_ns if arrival is not None else self._start_ns)
+        output = OnlineOutput(
+            estimate=estimate,
+            emitted_ns=now,
+            age_ns=age_ns,
+            stale=True,
+            reason=reason,
+            frame_t_ns=None if arrival is None else arrival.t_ns,
+        )
+        for sink in self.sinks:
+            sink(output)
+        return output
+
+    # --- reports -------------------------------------------------------------------------
+
+    @property
+    def skipped(self) -> int:
+        return int(self.feed.skipped)
+
+    def summary(self) -> dict[str, Any]:
+        """Everything a report needs, as plain data (safe to call from another thread)."""
+        counters = self.telemetry.counters()
+        elapsed_s = (self.clock.now_ns() - self._start_ns) * 1e-9
+        frames = counters.get("frames", 0)
+        return {
+            "elapsed_s": elapsed_s,
+            "frames": frames,
+            "skipped": self.skipped,
+            "rate_hz": frames / elapsed_s if elapsed_s > 0 else math.nan,
+            "counters": counters,
+            "last_errors": dict(self.last_errors),
+            "estimator": dataclasses.asdict(self.estimator.stats),
+            "telemetry": self.telemetry.to_json(),
+        }
+
+    def report(self) -> str:
+        """A human-readable summary: counts, then p50 / p99 / max per stage."""
+        s = self.summary()
+        c = s["counters"]
+        quiet = ("frames", "fresh", "stale", "gate_rejections")
+        faults = ", ".join(f"{k} {v}" for k, v in sorted(c.items()) if k not in quiet)
+        lines = [
+            f"{s['frames']} frames processed in {s['elapsed_s']:.2f} s ({s['rate_hz']:.2f} Hz); "
+            f"skipped {s['skipped']}; gate rejections {c.get('gate_rejections', 0)}; "
+            f"fresh {c.get('fresh', 0)}, stale {c.get('stale', 0)}"
+            + (f" ({faults})" if faults else ""),
+            format_summary(self.telemetry.summary()),
+        ]
+        return "\n".join(lines)

@@ -1,0 +1,503 @@
+"""The whole pipeline over a recording: bag -> front end -> estimator(s) -> sinks.
+
+One front-end pass feeds every requested estimator the same `Measurement` stream, so
+`run_sample_demo` compares the EKF and the smoother on the same frames. Outputs go to one
+directory and are written frame by frame (CSV rows flushed, the bags closed in a
+`finally`), so a run that fails half-way leaves valid outputs of the frames so far, and a
+`summary.json` that says it did not complete and why.
+
+Outputs (`RunOutputs` names them): `measurements.csv`, `estimates_<kind>.csv` (the formats
+of `cbgraph estimate`), `frames.csv` (per-frame ground truth, S-H line and reasons),
+`bag_<kind>/` (ROS 2 bag of the estimates, see `cbgraph.sinks.bag_writer`), and where
+ground truth is present `table.md` / `table.csv` (the paper's table) and `plot.png`.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from cbgraph.errors import InputError
+
+__all__ = ["RunOutputs", "RunResult", "TableRow", "run_offline", "run_sample_demo"]
+
+
+@dataclass(frozen=True)
+class RunOutputs:
+    """The files of one run, under `directory`."""
+
+    directory: Path
+    kinds: tuple[str, ...]
+
+    @property
+    def measurements_csv(self) -> Path:
+        return self.directory / "measurements.csv"
+
+    def estimates_csv(self, kind: str) -> Path:
+        return self.directory / f"estimates_{kind}.csv"
+
+    def bag(self, kind: str) -> Path:
+        return self.directory / f"bag_{kind}"
+
+    @property
+    def frames_csv(self) -> Path:
+        return self.directory / "frames.csv"
+
+    @property
+    def summary_json(self) -> Path:
+        return self.directory / "summary.json"
+
+    @property
+    def table_md(self) -> Path:
+        return self.directory / "table.md"
+
+    @property
+    def table_csv(self) -> Path:
+        return self.directory / "table.csv"
+
+    @property
+    def plot_png(self) -> Path:
+        return self.directory / "plot.png"
+
+
+@dataclass(frozen=True)
+class TableRow:
+    """One row of the paper's table: errors (estimate - truth) in cm over `n` of `frames`."""
+
+    name: str
+    abs_mean_cm: float
+    rmse_cm: float
+    std_cm: float
+    n: int
+    frames: int
+
+
+@dataclass
+class RunResult:
+    """What a run did: counts, warnings, the table (empty without ground truth), outputs."""
+
+    outputs: RunOutputs
+    counts: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+    table: list[TableRow] = field(default_factory=list)
+    completed: bool = False
+    error: str | None = None
+    seconds: float = 0.0
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "completed": self.completed,
+            "error": self.error,
+            "seconds": round(self.seconds, 3),
+            "estimators": list(self.outputs.kinds),
+            "counts": self.counts,
+            "warnings": self.warnings,
+            "table_cm": [asdict(r) for r in self.table],
+        }
+
+    def table_markdown(self) -> str:
+        return format_table(self.table)
+
+
+def format_table(rows: Sequence[TableRow]) -> str:
+    """The paper's table as Markdown: |mean error|, RMSE, sigma in cm, and coverage."""
+    lines = [
+        "| C-B distance | abs mean error [cm] | RMSE [cm] | sigma [cm] | frames |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r.name} | {r.abs_mean_cm:.2f} | {r.rmse_cm:.2f} | {r.std_cm:.2f} "
+            f"| {r.n}/{r.frames} |"
+        )
+    return "\n".join(lines)
+
+
+_FRAME_COLUMNS = (
+    "t_ns",
+    "ground_truth_m",
+    "sh_px",
+    "shoulder_x_px",
+    "shoulder_y_px",
+    "hip_x_px",
+    "hip_y_px",
+    "depth_valid_count",
+    "track_id",
+    "keypoint_reason",
+    "depth_reason",
+)
+
+
+def _fmt(value: float | None) -> str:
+    return "" if value is None or not math.isfinite(value) else repr(float(value))
+
+
+class _Outputs:
+    """The open writers of a run; `close` finishes every file even after an error."""
+
+    def __init__(self, outputs: RunOutputs, kinds: Sequence[str], *, bag_storage: str) -> None:
+        from cbgraph.io.csv_files import EstimateCsvWriter, MeasurementCsvWriter
+        from cbgraph.sinks.bag_writer import EstimateBagWriter
+
+        self.handles: list[IO[str]] = []
+        self.bags: dict[str, EstimateBagWriter] = {}
+        self.estimates: dict[str, EstimateCsvWriter] = {}
+        try:
+            self.measurements = MeasurementCsvWriter(self._open(outputs.measurements_csv))
+            frames = self._open(outputs.frames_csv)
+            self.frames = csv.writer(frames, lineterminator="\n")
+            self.frames.writerow(_FRAME_COLUMNS)
+            self._frames_handle = frames
+            for kind in kinds:
+                self.estimates[kind] = EstimateCsvWriter(
+                    self._open(outputs.estimates_csv(kind)), smoothed=kind == "smoother"
+                )
+                self.bags[kind] = EstimateBagWriter(outputs.bag(kind), storage=bag_storage)  # type: ignore[arg-type]
+        except BaseException:
+            self.close()
+            raise
+
+    def _open(self, path: Path) -> IO[str]:
+        # Kept open for the whole run (closed in `close`), so no context manager here.
+        handle = open(  # noqa: SIM115
+            path, "w", newline="", encoding="utf-8"
+        )
+        self.handles.append(handle)
+        return handle
+
+    def frame_row(self, row: Sequence[str]) -> None:
+        self.frames.writerow(row)
+        self._frames_handle.flush()
+
+    def close(self) -> None:
+        for bag in self.bags.values():
+            bag.close()
+        for handle in self.handles:
+            handle.close()
+
+
+def _prepare_directory(directory: Path, kinds: Sequence[str]) -> RunOutputs:
+    outputs = RunOutputs(Path(directory), tuple(kinds))
+    directory.mkdir(parents=True, exist_ok=True)
+    existing = [outputs.bag(k) for k in kinds if outputs.bag(k).exists()]
+    if existing:
+        raise InputError(
+            f"{directory}: output bag {existing[0]} exists already; choose an empty output "
+            "directory (rosbags never overwrites a bag)"
+        )
+    return outputs
+
+
+def run_offline(
+    config: Any,
+    input_path: Path | str,
+    output_dir: Path | str,
+    *,
+    kinds: Sequence[str] | None = None,
+    ground_truth_csv: Path | str | None = None,
+    max_frames: int | None = None,
+    progress: bool = True,
+    bag_storage: str = "mcap",
+    frontend_factory: Callable[[Any], Any] | None = None,
+) -> RunResult:
+    """Run the pipeline over the bag `input_path`, writing into `output_dir`.
+
+    Args:
+        config: a `cbgraph.config.Config`.
+        kinds: estimators to run (default: `config.estimator.kind`); all see the same
+            measurements.
+        ground_truth_csv: a `t_ns,distance_m` file (else `config.source.ground_truth`).
+        max_frames: stop after this many paired frames (quick demos).
+        frontend_factory: builds the front end from the colour intrinsics (default: the
+            configured `VisionFrontend`, real network and weights).
+
+    Raises:
+        InputError (and subclasses): a bag that cannot be read, a missing topic, an image
+            that cannot be decoded, colour and depth of different sizes; the outputs of the
+            frames before the error are complete and `summary.json` records the error.
+    """
+    from dataclasses import replace
+
+    from cbgraph.sources.bag import BagSource
+    from cbgraph.sources.ground_truth import ground_truth_from_bag, ground_truth_from_csv
+    from estimators.registry import create
+
+    started = time.monotonic()
+    kinds = tuple(kinds) if kinds else (config.estimator.kind,)
+    outputs = _prepare_directory(Path(output_dir), kinds)
+    result = RunResult(outputs)
+    gt_cfg = config.source.ground_truth
+    if ground_truth_csv is not None:
+        gt_cfg = replace(gt_cfg, csv=Path(ground_truth_csv))
+
+    source = BagSource(input_path, config.source)
+    writers: _Outputs | None = None
+    records: list[tuple[int, float | None, Any]] = []  # (t_ns, gt, measurement)
+    estimates: dict[str, list[Any]] = {k: [] for k in kinds}
+    counters: Any = None
+    frontend: Any = None
+    ground_truth = None
+    frames_processed = 0
+    try:
+        if gt_cfg.csv is not None:
+            ground_truth = ground_truth_from_csv(gt_cfg.csv, gt_cfg.max_gap_s)
+        else:
+            ground_truth = ground_truth_from_bag(
+                source.reader,
+                gt_cfg.camera_pose_topic,
+                gt_cfg.body_pose_topic,
+                gt_cfg.max_gap_s,
+                source.path,
+            )
+        estimators = {k: create(config.estimator, k) for k in kinds}
+        writers = _Outputs(outputs, kinds, bag_storage=bag_storage)
+        total = source.message_count(source.color_topic)
+        if max_frames is not None:
+            total = min(total, max_frames)
+        bar = _progress(total, progress)
+        try:
+            for frame in source:
+                if max_frames is not None and frames_processed >= max_frames:
+                    break
+                if frontend is None:
+                    frontend = (frontend_factory or _default_frontend(config))(frame.intrinsics)
+                elif frame.intrinsics != frontend.intrinsics:
+                    raise InputError(
+                        f"{source.path}: camera intrinsics changed mid-run at {frame.t_ns} ns "
+                        f"({frontend.intrinsics} -> {frame.intrinsics}); split the recording"
+                    )
+                fr = frontend.process(frame.t_ns, frame.color, frame.depth_m)
+                report = fr.report
+                m = report.measurement
+                gt = (
+                    ground_truth.lookup(frame.t_ns).distance_m if ground_truth is not None else None
+                )
+                line = report.analysis.line if report.analysis is not None else None
+                sh_line_px = None if line is None else (line.shoulder_xy_px, line.hip_xy_px)
+                writers.measurements.write(m)
+                writers.frame_row(
+                    [
+                        str(frame.t_ns),
+                        _fmt(gt),
+                        _fmt(m.sh_px),
+                        *(
+                            ("", "", "", "")
+                            if line is None
+                            else (
+                                _fmt(line.shoulder_xy_px[0]),
+                                _fmt(line.shoulder_xy_px[1]),
+                                _fmt(line.hip_xy_px[0]),
+                                _fmt(line.hip_xy_px[1]),
+                            )
+                        ),
+                        str(m.depth_valid_count),
+                        "" if m.track_id is None else str(m.track_id),
+                        report.keypoint_reason or "",
+                        report.depth_reason or "",
+                    ]
+                )
+                for kind, estimator in estimators.items():
+                    e = estimator.update(m)
+                    writers.estimates[kind].write(e)
+                    writers.bags[kind].write(m, e, sh_line_px=sh_line_px, ground_truth_m=gt)
+                    estimates[kind].append(e)
+                records.append((frame.t_ns, gt, m))
+                frames_processed += 1
+                bar.update(1)
+        finally:
+            bar.close()
+        counters = frontend.builder.counters if frontend is not None else None
+        result.completed = True
+    except BaseException as exc:
+        result.error = f"{type(exc).__name__}: {exc}"
+        raise
+    finally:
+        if writers is not None:
+            writers.close()
+        source.close()
+        result.counts = _counts(
+            source, frames_processed, counters, ground_truth, estimates, max_frames
+        )
+        if ground_truth is not None:
+            result.warnings += ground_truth.warnings()
+        if frontend is not None:
+            result.warnings += list(getattr(frontend, "notes", []))
+        if ground_truth is not None and records:
+            try:
+                result.table = _table(records, estimates)
+                _write_table(outputs, result.table)
+                _plot(outputs, records, estimates)
+            except Exception as exc:  # a failed plot must not hide the run
+                result.warnings.append(f"table/plot not written: {type(exc).__name__}: {exc}")
+        result.seconds = time.monotonic() - started
+        outputs.summary_json.write_text(
+            json.dumps(result.summary(), indent=2) + "\n", encoding="utf-8"
+        )
+    return result
+
+
+def _default_frontend(config: Any) -> Callable[[Any], Any]:
+    def build(intrinsics: Any) -> Any:
+        from cbgraph.frontend.runner import VisionFrontend
+
+        return VisionFrontend(config.frontend, intrinsics, config.estimator.depth_noise)
+
+    return build
+
+
+class _NoBar:
+    def update(self, n: int) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _progress(total: int, enabled: bool) -> Any:
+    if not enabled:
+        return _NoBar()
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="frame", desc="cbgraph run", leave=False)
+
+
+def _counts(
+    source: Any,
+    processed: int,
+    counters: Any,
+    ground_truth: Any,
+    estimates: dict[str, list[Any]],
+    max_frames: int | None,
+) -> dict[str, Any]:
+    s = source.stats
+    out: dict[str, Any] = {
+        "frames_read": s.color_messages,
+        "depth_messages": s.depth_messages,
+        "processed": processed,
+        "unpaired_color": s.unpaired_color,
+        "unpaired_depth": s.unpaired_depth,
+        "out_of_order_color": s.out_of_order_color,
+        "out_of_order_depth": s.out_of_order_depth,
+        "not_processed_max_frames": max(0, s.paired - processed) if max_frames is not None else 0,
+        "topics": source.topics,
+    }
+    if counters is not None:
+        out.update(
+            without_person=counters.no_person,
+            no_sh_line=counters.no_line,
+            keypoint_missing=counters.keypoint_missing,
+            depth_missing=counters.depth_missing,
+        )
+    if ground_truth is not None:
+        out["with_ground_truth"] = ground_truth.found
+        out["no_ground_truth"] = sum(ground_truth.missing.values())
+        out["ground_truth"] = ground_truth.report()
+    else:
+        out["no_ground_truth"] = processed
+    out["estimators"] = {
+        kind: {
+            "estimates": len(es),
+            "initialized": sum(1 for e in es if e.initialized),
+            "depth_used": sum(1 for e in es if e.depth_used),
+            "depth_gated": sum(1 for e in es if e.depth_gated),
+        }
+        for kind, es in estimates.items()
+    }
+    return out
+
+
+def _table(
+    records: list[tuple[int, float | None, Any]], estimates: dict[str, list[Any]]
+) -> list[TableRow]:
+    from cbgraph.metrics import error_stats, online_series, smoothed_series
+
+    truth = np.array([math.nan if g is None else g for _, g, _ in records])
+    t_ns = np.array([t for t, _, _ in records], dtype=np.int64)
+    n = len(records)
+
+    def row(name: str, values: Any) -> TableRow:
+        s = error_stats(values, truth)
+        a, r, d = s.cm()
+        return TableRow(name, a, r, d, s.n, n)
+
+    kp = np.array([m.keypoint_m if m.has_keypoint else math.nan for _, _, m in records])
+    dp = np.array([m.depth_m if m.has_depth else math.nan for _, _, m in records])
+    rows = [row("keypoint (monocular)", kp), row("depth (S-H line)", dp)]
+    for kind, es in estimates.items():
+        rows.append(row(f"{kind} (online)", online_series(es[:n]).distance_m))
+        if kind == "smoother":
+            rows.append(
+                row(f"{kind} (smoothed, fixed lag)", smoothed_series(es[:n], t_ns).distance_m)
+            )
+    return rows
+
+
+def _write_table(outputs: RunOutputs, rows: list[TableRow]) -> None:
+    outputs.table_md.write_text(format_table(rows) + "\n", encoding="utf-8")
+    with open(outputs.table_csv, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(["name", "abs_mean_cm", "rmse_cm", "std_cm", "n", "frames"])
+        for r in rows:
+            w.writerow(
+                [r.name, _fmt(r.abs_mean_cm), _fmt(r.rmse_cm), _fmt(r.std_cm), r.n, r.frames]
+            )
+
+
+def _plot(
+    outputs: RunOutputs,
+    records: list[tuple[int, float | None, Any]],
+    estimates: dict[str, list[Any]],
+) -> None:
+    from cbgraph.metrics import online_series, smoothed_series
+    from cbgraph.plots import plot_distance_and_error
+
+    t_ns = np.array([t for t, _, _ in records], dtype=np.int64)
+    n = len(records)
+    truth = np.array([math.nan if g is None else g for _, g, _ in records])
+    series: dict[str, Any] = {
+        "keypoint": np.array([m.keypoint_m if m.has_keypoint else math.nan for _, _, m in records]),
+        "depth": np.array([m.depth_m if m.has_depth else math.nan for _, _, m in records]),
+    }
+    for kind, es in estimates.items():
+        series[kind] = online_series(es[:n]).distance_m
+        if kind == "smoother":
+            series["smoother (smoothed)"] = smoothed_series(es[:n], t_ns).distance_m
+    t_s = (t_ns - t_ns[0]) * 1e-9
+    plot_distance_and_error(outputs.plot_png, t_s, truth, series, title="C-B distance")
+
+
+def run_sample_demo(
+    output_dir: Path | str,
+    *,
+    config: Any = None,
+    progress: bool = True,
+    max_frames: int | None = None,
+) -> RunResult:
+    """The README's main job: make the sample recording (once) in `output_dir/sample`, then
+    run the real front end and both estimators (EKF and smoother) over it into
+    `output_dir/run`. Returns the run's result (its table, counts and outputs)."""
+    from cbgraph.config import load_config
+    from cbgraph.sample.make import make_sample, sample_path
+
+    output_dir = Path(output_dir)
+    cfg = config if config is not None else load_config()
+    bag = sample_path(output_dir / "sample")
+    if not bag.exists():
+        make_sample(output_dir / "sample")
+    run_dir = output_dir / "run"
+    kinds = ("ekf", "smoother")
+    if (run_dir / "summary.json").exists():
+        # A previous demo's outputs: its bags are replaced (rosbags never overwrites one).
+        import shutil
+
+        for kind in kinds:
+            shutil.rmtree(RunOutputs(run_dir, kinds).bag(kind), ignore_errors=True)
+    return run_offline(cfg, bag, run_dir, kinds=kinds, progress=progress, max_frames=max_frames)

@@ -1,0 +1,140 @@
+"""The `sim:` section: every parameter of the simulated person, camera and sensors.
+
+Defaults follow DESIGN.md's sensor and body facts (RealSense D435i at 1280x720, ANSUR II torso
+lengths). Each sub-section is frozen; `cbgraph.config.load_config` builds them from YAML.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+__all__ = [
+    "BodySimConfig",
+    "DepthSimConfig",
+    "KeypointSimConfig",
+    "SimConfig",
+]
+
+
+@dataclass(frozen=True)
+class DepthSimConfig:
+    """The aligned depth image of a D435i.
+
+    Per pixel: measured = truth + overshoot(truth) + common_k + rms(truth) * n(u, v, k) (+ edge
+    error), then holes (0), spikes, fast-motion bleed, range limits and 1 mm quantisation.
+
+    fx_px, baseline_m, subpixel_px: the stereo RMS law rms(Z) = Z^2 * subpixel / (fx * B).
+    temporal_fraction: sigma of the per-frame common-mode ("wavy") error, in units of rms(Z);
+        it does not average out along the S-H line. `temporal_tau_s`: its correlation time.
+    overshoot_start_m, overshoot_m_per_m2: bias = k * (Z - start)^2 past `start` (the paper:
+        depth "overshoots" beyond 4 m).
+    hole_rate: share of pixels that read 0.
+    left_band: the invalid band on the left edge, width fx_colour * B / Z pixels.
+    edge_band_fraction: share of the image width, on each side, where readings go bad;
+        within it an error of up to `edge_error_m` (correlated over time, ramping to the edge)
+        and up to `edge_hole_rate` extra holes.
+    spike_rate_hz, spike_duration_s: reflection spikes (a stretch of the torso reads
+        `truth * scale`, scale in [spike_scale_min, spike_scale_max], over a share in
+        [spike_fraction_min, spike_fraction_max] of the S-H line).
+    motion_threshold_mps, motion_outlier_per_mps: per-frame chance of a fast-motion outlier is
+        this times the speed above the threshold; then a share in [bleed_min, bleed_max] of
+        the torso pixels reads the background.
+    background_m: depth of the wall behind the person (beyond max_range_m reads 0).
+    min_range_m, max_range_m: readings outside this are 0 (D435i minimum ~0.26 m).
+    quantum_m: depth unit (RealSense: 1 mm).
+    """
+
+    fx_px: float = 645.0
+    baseline_m: float = 0.050
+    subpixel_px: float = 0.08
+    temporal_fraction: float = 1.0
+    temporal_tau_s: float = 0.5
+    overshoot_start_m: float = 4.0
+    overshoot_m_per_m2: float = 0.03
+    hole_rate: float = 0.04
+    left_band: bool = True
+    edge_band_fraction: float = 0.12
+    edge_error_m: float = 0.4
+    edge_hole_rate: float = 0.3
+    spike_rate_hz: float = 0.3
+    spike_duration_s: float = 0.2
+    spike_fraction_min: float = 0.2
+    spike_fraction_max: float = 0.6
+    spike_scale_min: float = 0.6
+    spike_scale_max: float = 1.6
+    motion_threshold_mps: float = 0.8
+    motion_outlier_per_mps: float = 0.15
+    bleed_min: float = 0.2
+    bleed_max: float = 0.6
+    background_m: float = 9.0
+    min_range_m: float = 0.26
+    max_range_m: float = 12.0
+    quantum_m: float = 0.001
+
+    def __post_init__(self) -> None:
+        for name in ("hole_rate", "edge_hole_rate", "edge_band_fraction"):
+            value = getattr(self, name)
+            if not 0.0 <= value < 1.0:
+                raise ValueError(f"{name} must be in [0, 1), got {value}")
+        if self.fx_px <= 0 or self.baseline_m <= 0 or self.subpixel_px < 0:
+            raise ValueError("fx_px and baseline_m must be positive and subpixel_px >= 0")
+
+
+@dataclass(frozen=True)
+class KeypointSimConfig:
+    """The pose network's output for the target.
+
+    jitter_px: per-keypoint pixel noise (x and y), px.
+    miss_rate, miss_rate_per_m: per-frame chance the person is not detected, plus per metre.
+    confidence_*: keypoint confidence ~ N(mean - drop_per_m * Z, sigma), clipped to [0, 1].
+    lean_sigma_deg, lean_tau_s: slow sway of the torso towards / away from the camera.
+    lean_event_rate_hz, lean_event_deg, lean_event_duration_s: deliberate leans towards
+        the camera (the paper's monocular failure case: the S-H line shortens by cos(lean)).
+    """
+
+    jitter_px: float = 2.0
+    miss_rate: float = 0.02
+    miss_rate_per_m: float = 0.004
+    confidence_mean: float = 0.92
+    confidence_drop_per_m: float = 0.02
+    confidence_sigma: float = 0.05
+    lean_sigma_deg: float = 4.0
+    lean_tau_s: float = 1.0
+    lean_event_rate_hz: float = 0.03
+    lean_event_deg: float = 25.0
+    lean_event_duration_s: float = 1.5
+
+
+@dataclass(frozen=True)
+class BodySimConfig:
+    """The person: keypoint S-H length ~ N(mean of the sex, relative_spread * mean)."""
+
+    male_fraction: float = 0.5
+    male_sh_m: float = 0.50
+    female_sh_m: float = 0.45
+    relative_spread: float = 0.06
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.male_fraction <= 1.0:
+            raise ValueError(f"male_fraction must be in [0, 1], got {self.male_fraction}")
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """The `sim:` section. `camera`: the colour intrinsics the depth is aligned to.
+
+    How raw frames become measurements is the front end's business (`frontend:` section,
+    `cbgraph.frontend.config.FrontendConfig`), not the simulation's.
+    """
+
+    rate_hz: float = 30.0
+    camera: Literal["d435i_1280x720", "d435i_640x480"] = "d435i_1280x720"
+    depth: DepthSimConfig = field(default_factory=DepthSimConfig)
+    keypoints: KeypointSimConfig = field(default_factory=KeypointSimConfig)
+    body: BodySimConfig = field(default_factory=BodySimConfig)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
+            raise ValueError(f"rate_hz must be a positive number, got {self.rate_hz}")

@@ -1,0 +1,87 @@
+"""Configuration of recorded sources: which topics hold colour, depth, intrinsics and
+ground truth, and how frames are paired (`source:` section of the YAML config)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["GroundTruthConfig", "SourceConfig"]
+
+# realsense2_camera (ROS 2, 4.x: namespace/name both "camera"), its older default
+# (ROS 1 and ROS 2 3.x: "/camera/..."), and the RealSense Viewer's ROS 1 recordings.
+DEFAULT_COLOR_TOPICS: tuple[str, ...] = (
+    "/camera/camera/color/image_raw",
+    "/camera/camera/color/image_raw/compressed",
+    "/camera/color/image_raw",
+    "/camera/color/image_raw/compressed",
+    "/device_0/sensor_1/Color_0/image/data",
+)
+DEFAULT_DEPTH_TOPICS: tuple[str, ...] = (
+    "/camera/camera/aligned_depth_to_color/image_raw",
+    "/camera/camera/aligned_depth_to_color/image_raw/compressedDepth",
+    "/camera/aligned_depth_to_color/image_raw",
+    "/camera/aligned_depth_to_color/image_raw/compressedDepth",
+    "/device_0/sensor_0/Depth_0/image/data",
+)
+DEFAULT_CAMERA_INFO_TOPICS: tuple[str, ...] = (
+    "/camera/camera/color/camera_info",
+    "/camera/color/camera_info",
+    "/device_0/sensor_1/Color_0/info/camera_info",
+)
+
+
+@dataclass(frozen=True)
+class GroundTruthConfig:
+    """Where the ground-truth C-B distance comes from and how much of a gap is tolerated.
+
+    Either two `geometry_msgs/PoseStamped` topics in the bag (camera rig and body, as a
+    motion-capture bridge publishes them; the distance is between their origins, as the
+    paper defines it), or a CSV `t_ns,distance_m` (`csv`, which wins when given).
+
+    camera_pose_topic / body_pose_topic: the two pose topics ("" disables).
+    csv: path of a `t_ns,distance_m` file, or None.
+    max_gap_s: a frame whose neighbouring ground-truth samples are further apart than
+        this gets no ground truth (counted and reported), never an interpolated guess.
+    """
+
+    camera_pose_topic: str = "/vrpn_client_node/camera/pose"
+    body_pose_topic: str = "/vrpn_client_node/body/pose"
+    csv: Path | None = None
+    max_gap_s: float = 0.1
+
+    def __post_init__(self) -> None:
+        if not self.max_gap_s > 0.0:
+            raise ValueError(f"max_gap_s must be positive, got {self.max_gap_s}")
+
+
+@dataclass(frozen=True)
+class SourceConfig:
+    """Topics of a recorded run and how colour and depth are paired.
+
+    color_topics / depth_topics / camera_info_topics: candidates, first present wins;
+        raw `sensor_msgs/Image` or `sensor_msgs/CompressedImage` (jpeg/png, and
+        compressedDepth for depth).
+    pair_tolerance_s: colour and depth whose header stamps differ by more than this are
+        not paired; the unpaired frames are counted.
+    depth_scale_m: metres per unit of a 16-bit depth image (RealSense: 0.001).
+    max_depth_m: depth readings above this are set invalid (0), metres.
+    ground_truth: see `GroundTruthConfig`.
+    """
+
+    color_topics: tuple[str, ...] = DEFAULT_COLOR_TOPICS
+    depth_topics: tuple[str, ...] = DEFAULT_DEPTH_TOPICS
+    camera_info_topics: tuple[str, ...] = DEFAULT_CAMERA_INFO_TOPICS
+    pair_tolerance_s: float = 0.02
+    depth_scale_m: float = 0.001
+    max_depth_m: float = 20.0
+    ground_truth: GroundTruthConfig = field(default_factory=GroundTruthConfig)
+
+    def __post_init__(self) -> None:
+        for name in ("color_topics", "depth_topics", "camera_info_topics"):
+            if not getattr(self, name):
+                raise ValueError(f"{name} must name at least one topic")
+        if not self.pair_tolerance_s > 0.0:
+            raise ValueError(f"pair_tolerance_s must be positive, got {self.pair_tolerance_s}")
+        if not self.depth_scale_m > 0.0:
+            raise ValueError(f"depth_scale_m must be positive, got {self.depth_scale_m}")

@@ -1,0 +1,532 @@
+"""The paper's EKF (Algorithm 3) with its outlier gate (Algorithm 2) and the readings of the
+keypoint's role in it, chosen by `config.ekf.variant`.
+
+State x = [p, p_dot] (metres, m/s), covariance P (2x2). Per frame: prediction with
+F(dt) = [[1, dt], [0, 1]] and Q = diag(q_p, q_v) (per step, or times dt with
+`q_per_second`), then the gated depth correction with H = [1, 0], R = sigma_depth^2.
+The model is linear, so this "EKF" is a Kalman filter; the name follows the paper.
+
+Variants (see docs/paper-mapping.md):
+
+- `constant_velocity`: the printed equations; the keypoint only initialises the state when
+  the first usable frame has no depth.
+- `keypoint_replaces_prediction`: with a keypoint, the predicted distance is the keypoint
+  distance, P_pp^- = P_pp + q_p (the paper's "uncertainty in the predicted C-B distance"),
+  P_pv^- = 0 (the keypoint's error does not depend on the filter's rate), and the rate and
+  its variance are held (no kinematics ran, so the frame says nothing about the rate; adding
+  q_v to an unobserved rate would grow it without bound).
+- `keypoint_drives_prediction`: with keypoints in this frame and the previous one, the
+  predicted distance is p + (kp_k - kp_{k-1}) (a constant keypoint bias cancels in the
+  difference); P^- = P + diag(q_p, 0); the rate is held as above.
+- `keypoint_measurement`: constant-velocity prediction, then the gated depth correction, then
+  the keypoint as a second scalar measurement with R = sigma_keypoint^2 (sequential update,
+  equal to the joint one because the two readings' errors are independent). The keypoint is
+  not gated: the gates are built for depth outliers, and the keypoint's error is a slow
+  bias that its sigma covers; gating it against a depth-tightened P would reject it exactly
+  when the depth fails and the keypoint is needed.
+
+Frames without any usable reading run the prediction only (P grows). Frames without a
+keypoint in the keypoint-prediction variants fall back to the constant-velocity prediction.
+
+Beyond the paper (docs/scale-and-ego.md):
+
+- `use_ego_velocity`: the state's rate is the person's own; the constant-velocity prediction
+  adds the camera's own travel away from the person (`EgoInput.displacement_m`, the
+  trapezoid of `Measurement.ego_velocity_mps`), p^- = p + dt v + travel (a known input: F
+  and Q do not change). `Estimate.rate_mps` stays the distance's rate, v + u (u this frame's
+  ego velocity).
+- `scale.enabled` (with the `keypoint_measurement` variant only: the others do not model the
+  keypoint as a reading of p): a third state s, the person's scale, x = [p, v, s], a random
+  walk (Q_ss = sigma_rw^2 dt), and the keypoint reading h(x) = p / s linearised at x^-,
+  H = [1/s, 0, -p/s^2] (a true EKF). Only frames whose depth was used and is within
+  `teach_max_depth_m` may change s; elsewhere s is a consider parameter (Schmidt-Kalman:
+  the gain's s row is zeroed and P is updated in Joseph form, right for any gain), so a
+  biased far depth cannot drag s. A change of track id resets s to its prior
+  (`stats.scale_resets`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import NamedTuple, get_args
+
+import numpy as np
+from numpy.typing import NDArray
+
+from estimators.base import EstimatorStats, MeasurementGuard, Readings
+from estimators.config import EkfVariant, EstimatorConfig
+from estimators.gates import Gate, make_gate
+from estimators.records import Estimate, Measurement
+from estimators.scale import (
+    EgoInput,
+    TargetWatch,
+    keypoint_jacobian,
+    keypoint_model,
+    readings_config,
+    teaches_scale,
+)
+
+__all__ = ["MAX_READING_M", "VARIANTS", "PaperEkf"]
+
+VARIANTS: tuple[str, ...] = get_args(EkfVariant)
+
+# Readings beyond this are arithmetic accidents, not camera or model outputs; they are counted
+# as invalid so that the state (and F x over a long gap) cannot overflow to inf or NaN.
+MAX_READING_M = 1.0e6
+
+
+class _State(NamedTuple):
+    """x = [p, v] and the symmetric P as scalars (2x2 numpy calls cost more than the maths)."""
+
+    p: float  # distance, m
+    v: float  # rate, m/s
+    Ppp: float  # m^2
+    Ppv: float  # m^2/s
+    Pvv: float  # m^2/s^2
+
+
+class PaperEkf:
+    """The paper's EKF on [distance, rate], one `Estimate` per `Measurement`.
+
+    Attributes:
+        config: the estimator configuration (`config.ekf`, `config.gate`, noise models).
+        stats: counters of used, gated, invalid and dropped readings.
+    """
+
+    def __init__(self, config: EstimatorConfig) -> None:
+        if config.ekf.variant not in VARIANTS:
+            raise ValueError(
+                f"unknown ekf variant {config.ekf.variant!r}; known variants: "
+                f"{', '.join(sorted(VARIANTS))}"
+            )
+        self.config = config
+        self.stats = EstimatorStats()
+        self._guard = MeasurementGuard(readings_config(config), self.stats)
+        self._gate: Gate = make_gate(config.gate)
+        self._variant = config.ekf.variant
+        self._scaled = config.scale.enabled
+        if self._scaled and self._variant != "keypoint_measurement":
+            raise ValueError(
+                "scale.enabled needs ekf.variant keypoint_measurement (the keypoint as a "
+                f"reading p / s of the state), got {self._variant!r}"
+            )
+        self._ego = EgoInput(self.stats) if config.use_ego_velocity else None
+        self._target = TargetWatch()
+        self._state3: _State3 | None = None  # [p, v, s] with `scale.enabled`
+        self._state: _State | None = None
+        self._previous_keypoint_m: float | None = None
+        self._last: Estimate | None = None
+
+    # --- what the contract tests (and a reader) need to rebuild the filter -----------------
+
+    def transition(self, dt_s: float) -> NDArray[np.float64]:
+        """F(dt) = [[1, dt], [0, 1]] for an interval of `dt_s` seconds."""
+        return np.array([[1.0, dt_s], [0.0, 1.0]])
+
+    def process_noise(self, dt_s: float) -> NDArray[np.float64]:
+        """Q (2x2; m^2, m^2/s^2) added by one prediction over `dt_s` seconds.
+
+        The paper's Q = diag(0.02, 0.8) is per step; `q_per_second` makes it a rate (times dt).
+        """
+        q_p, q_v = self._q(dt_s)
+        return np.diag([q_p, q_v])
+
+    def initial_covariance(self, sigma_m: float | None = None) -> NDArray[np.float64]:
+        """P0 (2x2) of the state [reading, 0] set by the first usable reading.
+
+        The EKF takes P0 from the config whatever the reading's sigma (`sigma_m`, unused; the
+        argument exists so that every estimator answers the same question).
+        """
+        cfg = self.config.ekf
+        return np.diag([cfg.initial_variance_m2, cfg.initial_rate_variance_m2ps2])
+
+    @property
+    def state(self) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+        """(x, P) as new arrays, shapes (2,) and (2, 2); None before initialisation.
+
+        With `scale.enabled`, the [p, v] block of the three-state filter."""
+        t = self._state3
+        if t is not None:
+            return np.array([t.p, t.v]), np.array([[t.Ppp, t.Ppv], [t.Ppv, t.Pvv]])
+        s = self._state
+        if s is None:
+            return None
+        return np.array([s.p, s.v]), np.array([[s.Ppp, s.Ppv], [s.Ppv, s.Pvv]])
+
+    @property
+    def scale_estimate(self) -> tuple[float, float] | None:
+        """(s, sigma_s) of the person's scale; None without `scale.enabled` or before
+        initialisation."""
+        t = self._state3
+        if t is None:
+            return None
+        return t.s, math.sqrt(t.Pss)
+
+    # --- the Estimator protocol -------------------------------------------------------------
+
+    def reset(self) -> None:
+        """Forget the state, the gate's history and the stamps (the counters are kept)."""
+        self._guard.reset()
+        self._gate.reset()
+        self._state = None
+        self._state3 = None
+        self._previous_keypoint_m = None
+        self._last = None
+        self._target.reset()
+        if self._ego is not None:
+            self._ego.reset()
+
+    def update(self, measurement: Measurement) -> Estimate:
+        """Run one prediction and the corrections this frame's readings allow."""
+        t_ns = measurement.t_ns
+        dt_s = self._guard.admit(t_ns)
+        if dt_s == MeasurementGuard.DROP:
+            return self._dropped(t_ns)
+        self.stats.updates += 1
+        readings = self._guard.readings(self._plausible(measurement))
+        travel_m = 0.0 if self._ego is None else self._ego.displacement_m(measurement, dt_s)
+        if self._scaled:
+            new_target = self._target.changed(measurement.track_id)  # called on every frame
+            if new_target and self._state3 is not None and self.config.scale.reset == "new_track":
+                self._reset_scale()
+            estimate = self._update_scaled(t_ns, dt_s, readings, travel_m)
+        elif self._state is None:
+            estimate = self._initialise(t_ns, readings)
+        else:
+            assert dt_s is not None  # an initialised filter has admitted a stamp before
+            estimate = self._step(t_ns, dt_s, readings, self._state, travel_m)
+        if self._ego is not None and estimate.initialized:
+            # The state's rate is the person's own; the estimate reports the distance's.
+            estimate = dataclasses.replace(
+                estimate, rate_mps=estimate.rate_mps + self._ego.current_mps
+            )
+        self._previous_keypoint_m = readings.keypoint_m
+        self._last = estimate
+        return estimate
+
+    # --- internals ----------------------------------------------------------------------
+
+    def _q(self, dt_s: float) -> tuple[float, float]:
+        cfg = self.config.ekf
+        if cfg.q_per_second:
+            return cfg.q_p_m2 * dt_s, cfg.q_v_m2ps2 * dt_s
+        return cfg.q_p_m2, cfg.q_v_m2ps2
+
+    def _plausible(self, m: Measurement) -> Measurement:
+        """`m` without readings above MAX_READING_M (counted as invalid), before the noise
+        models see them (a float's `**` raises OverflowError past about 1e154)."""
+        if m.keypoint_m is not None and m.keypoint_m > MAX_READING_M and m.has_keypoint:
+            self.stats.invalid_keypoints += 1
+            m = dataclasses.replace(m, keypoint_m=None)
+        if m.depth_m is not None and m.depth_m > MAX_READING_M and m.has_depth:
+            self.stats.invalid_depths += 1
+            m = dataclasses.replace(m, depth_m=None)
+        return m
+
+    def _dropped(self, t_ns: int) -> Estimate:
+        previous = self._last if self._last is not None else Estimate.uninitialized(t_ns)
+        return dataclasses.replace(
+            previous,
+            t_ns=t_ns,
+            dropped=True,
+            depth_used=False,
+            keypoint_used=False,
+            depth_gated=False,
+            smoothed=None,
+        )
+
+    def _initialise(self, t_ns: int, r: Readings) -> Estimate:
+        cfg = self.config.ekf
+        P0_pp, P0_vv = cfg.initial_variance_m2, cfg.initial_rate_variance_m2ps2
+        if r.depth_m is not None and r.depth_sigma_m is not None:
+            s = _State(r.depth_m, 0.0, P0_pp, 0.0, P0_vv)
+            # Seed the gate's history (the paper gate needs the previous reading); with the
+            # state set from this reading the innovation is 0, so every gate accepts it.
+            self._gate.accept(t_ns, r.depth_m, 0.0, P0_pp + _square(r.depth_sigma_m))
+            depth_used, keypoint_used = True, False
+            if self._variant == "keypoint_measurement" and r.keypoint_m is not None:
+                assert r.keypoint_sigma_m is not None
+                corrected = _correct(s, r.keypoint_m, _square(r.keypoint_sigma_m))
+                if corrected is None:
+                    self.stats.invalid_keypoints += 1
+                else:
+                    s, keypoint_used = corrected, True
+        elif r.keypoint_m is not None and r.keypoint_sigma_m is not None:
+            s = _State(r.keypoint_m, 0.0, P0_pp, 0.0, P0_vv)
+            depth_used, keypoint_used = False, True
+        else:
+            return Estimate.uninitialized(t_ns)
+        self.stats.depth_used += depth_used
+        self.stats.keypoint_used += keypoint_used
+        self._state = s
+        return _estimate(t_ns, s, depth_used, keypoint_used, False)
+
+    def _step(self, t_ns: int, dt_s: float, r: Readings, s: _State, travel_m: float) -> Estimate:
+        s, keypoint_used = self._predict(dt_s, r, s, travel_m)
+
+        depth_used = depth_gated = False
+        if r.depth_m is not None and r.depth_sigma_m is not None:
+            R = _square(r.depth_sigma_m)
+            innovation_m = r.depth_m - s.p  # y = z - H x^-
+            innovation_variance_m2 = s.Ppp + R  # S = H P^- H^T + R
+            if self._gate.accept(t_ns, r.depth_m, innovation_m, innovation_variance_m2):
+                corrected = _correct(s, r.depth_m, R)
+                if corrected is None:
+                    self.stats.invalid_depths += 1
+                else:
+                    s, depth_used = corrected, True
+            else:
+                depth_gated = True
+                self.stats.depth_gated += 1
+
+        if self._variant == "keypoint_measurement" and r.keypoint_m is not None:
+            assert r.keypoint_sigma_m is not None
+            corrected = _correct(s, r.keypoint_m, _square(r.keypoint_sigma_m))
+            if corrected is None:
+                self.stats.invalid_keypoints += 1
+            else:
+                s, keypoint_used = corrected, True
+
+        self.stats.depth_used += depth_used
+        self.stats.keypoint_used += keypoint_used
+        self._state = s
+        return _estimate(t_ns, s, depth_used, keypoint_used, depth_gated)
+
+    def _predict(
+        self, dt_s: float, r: Readings, s: _State, travel_m: float = 0.0
+    ) -> tuple[_State, bool]:
+        """x^-, P^- and whether the keypoint took part in the prediction; `travel_m`: the
+        camera's own travel away from the person over dt (a known input, 0 without ego)."""
+        q_p, q_v = self._q(dt_s)
+        kp = r.keypoint_m
+        if kp is not None:
+            if self._variant == "keypoint_replaces_prediction":
+                # The keypoint is the predicted distance; its variance is the previous
+                # distance's plus the paper's per-step q_p, and it is independent of the
+                # rate (P_pv = 0), which is held with its variance.
+                return _State(kp, s.v, s.Ppp + q_p, 0.0, s.Pvv), True
+            previous_kp = self._previous_keypoint_m
+            if self._variant == "keypoint_drives_prediction" and previous_kp is not None:
+                # p^- = p + (kp_k - kp_{k-1}): the Jacobian is the identity, so P^- = P + Q
+                # with the rate held (q_v left out: nothing observes the rate here).
+                return _State(s.p + (kp - previous_kp), s.v, s.Ppp + q_p, s.Ppv, s.Pvv), True
+        # x^- = F x + [travel, 0]; P^- = F P F^T + Q with F = [[1, dt], [0, 1]], written out.
+        Ppv_dt = s.Ppv + dt_s * s.Pvv
+        return (
+            _State(
+                s.p + dt_s * s.v + travel_m,
+                s.v,
+                s.Ppp + dt_s * (s.Ppv + Ppv_dt) + q_p,  # P_pp + 2 dt P_pv + dt^2 P_vv + q_p
+                Ppv_dt,
+                s.Pvv + q_v,
+            ),
+            False,
+        )
+
+    # --- the three-state filter [p, v, s] (`scale.enabled`) ---------------------------------
+
+    def _reset_scale(self) -> None:
+        """s back to its prior, uncorrelated with [p, v] (a new person)."""
+        assert self._state3 is not None
+        cfg = self.config.scale
+        self._state3 = self._state3._replace(
+            s=cfg.initial, Pps=0.0, Pvs=0.0, Pss=cfg.initial_sigma * cfg.initial_sigma
+        )
+        self.stats.scale_resets += 1
+
+    def _update_scaled(
+        self, t_ns: int, dt_s: float | None, r: Readings, travel_m: float
+    ) -> Estimate:
+        cfg, scale_cfg = self.config.ekf, self.config.scale
+        s0, var_s0 = scale_cfg.initial, scale_cfg.initial_sigma * scale_cfg.initial_sigma
+        P0_pp, P0_vv = cfg.initial_variance_m2, cfg.initial_rate_variance_m2ps2
+        depth_used = keypoint_used = depth_gated = teach = False
+        x = self._state3
+        if x is None:
+            if r.depth_m is not None and r.depth_sigma_m is not None:
+                x = _State3(r.depth_m, 0.0, s0, P0_pp, 0.0, 0.0, P0_vv, 0.0, var_s0)
+                self._gate.accept(t_ns, r.depth_m, 0.0, P0_pp + _square(r.depth_sigma_m))
+                depth_used = True
+                teach = teaches_scale(scale_cfg, r.depth_m)
+            elif r.keypoint_m is not None:
+                kp = r.keypoint_m
+                # p0 = s0 kp: Var p0 = P0_pp + kp^2 Var s, Cov(p0, s) = kp Var s.
+                x = _State3(
+                    s0 * kp, 0.0, s0, P0_pp + kp * kp * var_s0, 0.0, kp * var_s0, P0_vv, 0.0,
+                    var_s0,
+                )
+                self.stats.keypoint_used += 1
+                self._state3 = x
+                return _estimate3(t_ns, x, False, True, False)
+            else:
+                return Estimate.uninitialized(t_ns)
+        else:
+            assert dt_s is not None
+            q_p, q_v = self._q(dt_s)
+            rw = scale_cfg.random_walk_sigma_per_sqrt_s
+            x = _predict3(x, dt_s, q_p, q_v, rw * rw * dt_s, travel_m)
+            if r.depth_m is not None and r.depth_sigma_m is not None:
+                R = _square(r.depth_sigma_m)
+                y = r.depth_m - x.p
+                if self._gate.accept(t_ns, r.depth_m, y, x.Ppp + R):
+                    teach = teaches_scale(scale_cfg, r.depth_m)
+                    corrected = _correct3(x, 1.0, 0.0, y, R, freeze_scale=not teach)
+                    if corrected is None:
+                        self.stats.invalid_depths += 1
+                        teach = False
+                    else:
+                        x, depth_used = corrected, True
+                else:
+                    depth_gated = True
+                    self.stats.depth_gated += 1
+        if r.keypoint_m is not None and r.keypoint_sigma_m is not None:
+            # h(x) = p / s linearised at the current x (after the depth correction).
+            dh_dp, dh_ds = keypoint_jacobian(x.p, x.s)
+            y = r.keypoint_m - keypoint_model(x.p, x.s)
+            R = _square(r.keypoint_sigma_m)
+            corrected = _correct3(x, dh_dp, dh_ds, y, R, freeze_scale=not teach)
+            if corrected is None:
+                self.stats.invalid_keypoints += 1
+            else:
+                x, keypoint_used = corrected, True
+        self.stats.depth_used += depth_used
+        self.stats.keypoint_used += keypoint_used
+        self._state3 = x
+        return _estimate3(t_ns, x, depth_used, keypoint_used, depth_gated)
+
+
+class _State3(NamedTuple):
+    """x = [p, v, s] and the symmetric 3x3 P as scalars (`scale.enabled`)."""
+
+    p: float  # distance, m
+    v: float  # person's own rate, m/s
+    s: float  # scale, 1
+    Ppp: float
+    Ppv: float
+    Pps: float
+    Pvv: float
+    Pvs: float
+    Pss: float
+
+
+_MIN_SCALE = 1e-3  # a correction that leaves s below this is rejected (s must stay > 0)
+
+
+def _predict3(
+    x: _State3, dt_s: float, q_p: float, q_v: float, q_s: float, travel_m: float
+) -> _State3:
+    """x^- = F x + [travel, 0, 0], P^- = F P F^T + diag(q_p, q_v, q_s),
+    F = [[1, dt, 0], [0, 1, 0], [0, 0, 1]], written out."""
+    Ppv_dt = x.Ppv + dt_s * x.Pvv
+    return _State3(
+        x.p + dt_s * x.v + travel_m,
+        x.v,
+        x.s,
+        x.Ppp + dt_s * (x.Ppv + Ppv_dt) + q_p,  # P_pp + 2 dt P_pv + dt^2 P_vv + q_p
+        Ppv_dt,
+        x.Pps + dt_s * x.Pvs,
+        x.Pvv + q_v,
+        x.Pvs,
+        x.Pss + q_s,
+    )
+
+
+def _correct3(
+    x: _State3, h_p: float, h_s: float, y: float, R: float, *, freeze_scale: bool
+) -> _State3 | None:
+    """Scalar correction of [p, v, s] with the row H = [h_p, 0, h_s], innovation y, variance R.
+
+    `freeze_scale`: Schmidt-Kalman consider update, the gain's s row set to 0 (s unchanged).
+    P' = P - K g^T - g K^T + S K K^T with g = P H^T, S = H P H^T + R: the Joseph form
+    (I - K H) P (I - K H)^T + K R K^T multiplied out, right for any gain K, symmetric by
+    construction. None when the result is not finite, P_pp or P_ss is not positive or s
+    would not stay positive (the caller counts the reading).
+    """
+    if not math.isfinite(R):
+        return None
+    g_p = x.Ppp * h_p + x.Pps * h_s  # g = P H^T
+    g_v = x.Ppv * h_p + x.Pvs * h_s
+    g_s = x.Pps * h_p + x.Pss * h_s
+    S = h_p * g_p + h_s * g_s + R
+    k_p, k_v = g_p / S, g_v / S
+    k_s = 0.0 if freeze_scale else g_s / S
+
+    def term(P_ij: float, k_i: float, g_i: float, k_j: float, g_j: float) -> float:
+        return P_ij - k_i * g_j - g_i * k_j + S * k_i * k_j
+
+    out = _State3(
+        x.p + k_p * y,
+        x.v + k_v * y,
+        x.s + k_s * y,
+        term(x.Ppp, k_p, g_p, k_p, g_p),
+        term(x.Ppv, k_p, g_p, k_v, g_v),
+        term(x.Pps, k_p, g_p, k_s, g_s),
+        term(x.Pvv, k_v, g_v, k_v, g_v),
+        term(x.Pvs, k_v, g_v, k_s, g_s),
+        term(x.Pss, k_s, g_s, k_s, g_s),
+    )
+    if not all(math.isfinite(value) for value in out):
+        return None
+    if out.Ppp <= 0.0 or out.Pss <= 0.0 or out.s < _MIN_SCALE:
+        return None
+    return out
+
+
+def _estimate3(
+    t_ns: int, x: _State3, depth_used: bool, keypoint_used: bool, depth_gated: bool
+) -> Estimate:
+    return Estimate(
+        t_ns=t_ns,
+        distance_m=x.p,
+        rate_mps=x.v,
+        variance_m2=x.Ppp,
+        depth_used=depth_used,
+        keypoint_used=keypoint_used,
+        depth_gated=depth_gated,
+    )
+
+
+def _estimate(
+    t_ns: int, s: _State, depth_used: bool, keypoint_used: bool, depth_gated: bool
+) -> Estimate:
+    return Estimate(
+        t_ns=t_ns,
+        distance_m=s.p,
+        rate_mps=s.v,
+        variance_m2=s.Ppp,
+        depth_used=depth_used,
+        keypoint_used=keypoint_used,
+        depth_gated=depth_gated,
+    )
+
+
+def _correct(s: _State, z_m: float, R_m2: float) -> _State | None:
+    """Kalman correction with a scalar reading z of the distance (H = [1, 0]).
+
+    Returns None when the result would not be finite (an infinite R, or a reading so large
+    that the arithmetic overflows); the caller counts it as an invalid reading.
+    """
+    if not math.isfinite(R_m2):
+        return None
+    S = s.Ppp + R_m2  # H P H^T + R
+    Kp = s.Ppp / S  # K = P H^T / S = [P_pp, P_pv] / S
+    Kv = s.Ppv / S
+    y = z_m - s.p
+    # Joseph form P = (I - K H) P (I - K H)^T + K R K^T, expanded for H = [1, 0], instead of
+    # the paper's (I - K H) P: it stays symmetric and positive semi-definite under rounding
+    # (the short form subtracts nearly equal numbers when R << P, e.g. a 1 cm D435i sigma
+    # against P0 = 1 m^2) and is right for any gain, not only the optimal one.
+    one_minus_Kp = 1.0 - Kp
+    Ppp = one_minus_Kp * one_minus_Kp * s.Ppp + R_m2 * Kp * Kp
+    Ppv = one_minus_Kp * (s.Ppv - Kv * s.Ppp) + R_m2 * Kp * Kv
+    Pvv = s.Pvv - 2.0 * Kv * s.Ppv + Kv * Kv * S
+    out = _State(s.p + Kp * y, s.v + Kv * y, Ppp, Ppv, Pvv)
+    if not (all(math.isfinite(value) for value in out) and Ppp > 0.0):
+        return None
+    return out
+
+
+def _square(sigma_m: float) -> float:
+    """sigma^2 as a float that overflows to inf (`**` would raise OverflowError)."""
+    return sigma_m * sigma_m

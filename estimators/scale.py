@@ -1,0 +1,116 @@
+"""What the EKF and the smoother share about the person's scale and the drone's own motion.
+
+Scale (docs/scale-and-ego.md): the pinhole monocular distance is d_kp = fx * L_assumed / x
+while the truth is d = fx * L_true / x for the same S-H pixel length x, so with
+s = L_true / L_assumed the keypoint reading is h(p, s) = p / s.
+
+Ego motion: the distance p grows at the person's own rate v (away from the camera) plus the
+camera's velocity u away from the person (`Measurement.ego_velocity_mps`), dp/dt = v + u.
+The state's rate is the person's own v (smooth: a walker), u is a known input.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from estimators.base import EstimatorStats
+from estimators.config import EstimatorConfig, ScaleConfig
+from estimators.records import Measurement
+
+__all__ = [
+    "EgoInput",
+    "TargetWatch",
+    "keypoint_jacobian",
+    "keypoint_model",
+    "readings_config",
+    "teaches_scale",
+]
+
+
+def keypoint_model(p_m: float, scale: float) -> float:
+    """h(p, s) = p / s: the monocular distance (m) of a person of scale s at distance p."""
+    return p_m / scale
+
+
+def keypoint_jacobian(p_m: float, scale: float) -> tuple[float, float]:
+    """(dh/dp, dh/ds) = (1 / s, -p / s^2) of `keypoint_model` (1, m)."""
+    return 1.0 / scale, -p_m / (scale * scale)
+
+
+def readings_config(config: EstimatorConfig) -> EstimatorConfig:
+    """The config whose noise models the `MeasurementGuard` applies: with the scale estimated,
+    the keypoint's relative sigma is `scale.keypoint_relative` (see `ScaleConfig`)."""
+    rel = config.scale.keypoint_relative
+    if not config.scale.enabled or rel is None:
+        return config
+    return dataclasses.replace(
+        config, keypoint_noise=dataclasses.replace(config.keypoint_noise, relative=rel)
+    )
+
+
+def teaches_scale(config: ScaleConfig, depth_used_m: float | None) -> bool:
+    """Whether this frame may change the scale: a used depth reading within the good range."""
+    return depth_used_m is not None and depth_used_m <= config.teach_max_depth_m
+
+
+class TargetWatch:
+    """Notices a change of target: the track id turns into a different non-None id.
+
+    A frame without a track id (no person, or an untracked source) changes nothing.
+    """
+
+    def __init__(self) -> None:
+        self._track_id: int | None = None
+
+    def changed(self, track_id: int | None) -> bool:
+        """True when `track_id` is a new target (not on the first id seen)."""
+        if track_id is None:
+            return False
+        previous, self._track_id = self._track_id, track_id
+        return previous is not None and previous != track_id
+
+    def reset(self) -> None:
+        self._track_id = None
+
+
+class EgoInput:
+    """The drone's velocity along the camera axis as a known input of the motion model.
+
+    `displacement_m(m, dt_s)` is the camera's own travel away from the person over the
+    interval that ends at `m`: the trapezoid of the velocities at both ends (the exact
+    travel under a linear velocity change, and u * dt for a constant one); with only one end
+    known, that one held; with neither, 0. A missing or non-finite velocity is counted in
+    `stats.ego_missing`.
+    """
+
+    def __init__(self, stats: EstimatorStats) -> None:
+        self.stats = stats
+        self._previous_mps: float | None = None
+        self.current_mps: float = 0.0  # this frame's velocity (0 when unknown), m/s
+
+    def observe(self, m: Measurement) -> float | None:
+        """The usable velocity of `m` (m/s), counting a missing one; sets `current_mps`."""
+        u = m.ego_velocity_mps
+        if u is None or not math.isfinite(u):
+            self.stats.ego_missing += 1
+            self.current_mps = 0.0
+            return None
+        self.current_mps = float(u)
+        return float(u)
+
+    def displacement_m(self, m: Measurement, dt_s: float | None) -> float:
+        """Observe `m` and return the camera's travel since the previous frame, metres."""
+        previous = self._previous_mps
+        u = self.observe(m)
+        self._previous_mps = u
+        if dt_s is None:
+            return 0.0
+        if u is not None and previous is not None:
+            return 0.5 * dt_s * (previous + u)
+        held = u if u is not None else previous
+        return 0.0 if held is None else dt_s * held
+
+    def reset(self) -> None:
+        self._previous_mps = None
+        self.current_mps = 0.0

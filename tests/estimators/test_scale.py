@@ -1,0 +1,358 @@
+"""The self-calibrating person scale (`scale.enabled`): the keypoint model h(p, s) = p / s and
+its Jacobian, the EKF's three-state filter against an independent numpy EKF, convergence on
+a simulated run, the consider (frozen) update beyond the teaching range, and the reset on a
+change of target.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from numpy.typing import NDArray
+
+from estimators.config import (
+    DepthNoiseConfig,
+    EkfConfig,
+    EstimatorConfig,
+    GateConfig,
+    KeypointNoiseConfig,
+    ScaleConfig,
+)
+from estimators.ekf import PaperEkf
+from estimators.records import Measurement
+from estimators.scale import TargetWatch, keypoint_jacobian, keypoint_model
+
+MS = 1_000_000
+DT_NS = 33 * MS
+
+
+def scaled_config(**scale: object) -> EstimatorConfig:
+    """keypoint_measurement EKF, no gate, constant sigmas (depth 0.05 m, keypoint 0.2 m)."""
+    return EstimatorConfig(
+        kind="ekf",
+        gate=GateConfig(kind="none"),
+        depth_noise=DepthNoiseConfig(kind="paper", paper_variance_m2=0.05**2),
+        keypoint_noise=KeypointNoiseConfig(kind="constant", sigma_m=0.2),
+        ekf=EkfConfig(variant="keypoint_measurement"),
+        scale=ScaleConfig(enabled=True, **scale),  # type: ignore[arg-type]
+    )
+
+
+# --- the measurement model ---------------------------------------------------------------
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    p_m=st.floats(0.3, 30.0),
+    scale=st.floats(0.5, 1.5),
+)
+def test_keypoint_jacobian_matches_central_differences(p_m: float, scale: float) -> None:
+    h = 1e-6
+    dh_dp, dh_ds = keypoint_jacobian(p_m, scale)
+    num_dp = (keypoint_model(p_m + h, scale) - keypoint_model(p_m - h, scale)) / (2 * h)
+    num_ds = (keypoint_model(p_m, scale + h) - keypoint_model(p_m, scale - h)) / (2 * h)
+    assert dh_dp == pytest.approx(num_dp, rel=1e-6)
+    assert dh_ds == pytest.approx(num_ds, rel=1e-6)
+
+
+def test_keypoint_model_hand_values() -> None:
+    # A person 10% taller than assumed at 5.5 m: the pinhole model reads 5.5 / 1.1 = 5 m.
+    assert keypoint_model(5.5, 1.1) == pytest.approx(5.0)
+    # dh/dp = 1 / 1.1, dh/ds = -5.5 / 1.21 = -4.545...
+    assert keypoint_jacobian(5.5, 1.1) == pytest.approx((1 / 1.1, -5.5 / 1.21))
+
+
+# --- an independent EKF --------------------------------------------------------------------
+
+
+def reference_ekf(
+    config: EstimatorConfig, stream: list[Measurement]
+) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+    """Textbook EKF on [p, v, s] with 3x3 numpy matrices (no gate): F, Q, Joseph-form
+    updates, the keypoint h = p / s linearised after the depth update, and the s row of
+    every gain zeroed on frames without a used depth within the teaching range."""
+    ekf, sc = config.ekf, config.scale
+    R_d = config.depth_noise.paper_variance_m2
+    R_k = config.keypoint_noise.sigma_m**2
+    out = []
+    x: NDArray[np.float64] | None = None
+    P = np.zeros((3, 3))
+    last_t = 0
+
+    def update(x, P, H, y, R, freeze):  # type: ignore[no-untyped-def]
+        S = H @ P @ H + R
+        K = P @ H / S
+        if freeze:
+            K[2] = 0.0
+        A = np.eye(3) - np.outer(K, H)
+        return x + K * y, A @ P @ A.T + R * np.outer(K, K)
+
+    for m in stream:
+        teach = m.depth_m is not None and m.depth_m <= sc.teach_max_depth_m
+        if x is None:
+            assert m.depth_m is not None
+            x = np.array([m.depth_m, 0.0, sc.initial])
+            P = np.diag(
+                [ekf.initial_variance_m2, ekf.initial_rate_variance_m2ps2, sc.initial_sigma**2]
+            )
+        else:
+            dt = (m.t_ns - last_t) * 1e-9
+            F = np.array([[1.0, dt, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+            Q = np.diag([ekf.q_p_m2, ekf.q_v_m2ps2, sc.random_walk_sigma_per_sqrt_s**2 * dt])
+            x, P = F @ x, F @ P @ F.T + Q
+            if m.depth_m is not None:
+                x, P = update(x, P, np.array([1.0, 0.0, 0.0]), m.depth_m - x[0], R_d, not teach)
+        if m.keypoint_m is not None:
+            H = np.array([1.0 / x[2], 0.0, -x[0] / x[2] ** 2])
+            x, P = update(x, P, H, m.keypoint_m - x[0] / x[2], R_k, not teach)
+        last_t = m.t_ns
+        out.append((x.copy(), P.copy()))
+    return out
+
+
+def synthetic_stream(seed: int, n: int, true_scale: float) -> list[Measurement]:
+    """A walk from 2 m to 8 m and back; depth N(0, 0.05^2) (missing beyond 7 m and on every
+    9th frame); keypoint = truth / s (1 + N(0, 0.02^2)), missing on every 13th frame."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(n):
+        truth = 5.0 - 3.0 * math.cos(2 * math.pi * k / n)
+        depth = None if (k % 9 == 8 or truth > 7.0) else float(truth + rng.normal(0, 0.05))
+        if k == 0:
+            depth = float(truth)
+        kp = None if k % 13 == 12 else float(truth / true_scale * (1 + rng.normal(0, 0.02)))
+        out.append(Measurement(t_ns=k * DT_NS, depth_m=depth, keypoint_m=kp))
+    return out
+
+
+def test_scaled_ekf_matches_an_independent_numpy_ekf() -> None:
+    config = scaled_config(random_walk_sigma_per_sqrt_s=0.01, keypoint_relative=None)
+    stream = synthetic_stream(seed=3, n=400, true_scale=1.12)
+    ekf = PaperEkf(config)
+    reference = reference_ekf(config, stream)
+    for m, (x, P) in zip(stream, reference, strict=True):
+        est = ekf.update(m)
+        scale = ekf.scale_estimate
+        assert scale is not None
+        got = np.array([est.distance_m, est.rate_mps, scale[0]])
+        np.testing.assert_allclose(got, x, rtol=1e-9, atol=1e-12)
+        assert est.variance_m2 == pytest.approx(P[0, 0], rel=1e-9)
+        assert scale[1] == pytest.approx(math.sqrt(P[2, 2]), rel=1e-9)
+        state = ekf.state
+        assert state is not None
+        np.testing.assert_allclose(state[1], P[:2, :2], rtol=1e-9, atol=1e-12)
+
+
+def test_with_a_known_scale_it_is_the_fixed_scale_filter() -> None:
+    # A prior sigma of 1e-9 and no random walk pin s = 1: the three-state filter must equal
+    # the two-state keypoint_measurement EKF (h = p), frame by frame.
+    scaled = PaperEkf(
+        scaled_config(initial_sigma=1e-9, random_walk_sigma_per_sqrt_s=0.0, keypoint_relative=None)
+    )
+    fixed = PaperEkf(dataclasses.replace(scaled.config, scale=ScaleConfig(enabled=False)))
+    for m in synthetic_stream(seed=4, n=300, true_scale=1.0):
+        a, b = scaled.update(m), fixed.update(m)
+        assert a.distance_m == pytest.approx(b.distance_m, rel=1e-7)
+        assert a.rate_mps == pytest.approx(b.rate_mps, rel=1e-6, abs=1e-9)
+        assert a.variance_m2 == pytest.approx(b.variance_m2, rel=1e-6)
+
+
+def test_scale_converges_on_the_synthetic_walk() -> None:
+    ekf = PaperEkf(scaled_config())
+    for m in synthetic_stream(seed=5, n=600, true_scale=0.9):
+        ekf.update(m)
+    scale = ekf.scale_estimate
+    assert scale is not None
+    # 2% keypoint noise over ~400 teaching frames: s within 0.5% of 0.9 (about 4 sigma).
+    assert scale[0] == pytest.approx(0.9, rel=0.005)
+
+
+def test_scale_converges_to_the_simulated_persons_scale() -> None:
+    from cbgraph.frontend.monocular import PinholeModelConfig
+    from cbgraph.sim import simulate
+
+    # The paper's discrete steps, first 20 s: 1 m, 2 m and 3 m with the D435i's good depth.
+    # Seed 5 draws a woman with an S-H length of 0.414 m: scale 0.83 against the model's
+    # assumed 0.50 m (17% off). Tolerance 2% of the true scale.
+    run = simulate("discrete", seed=5, max_duration_s=20.0)
+    true_scale = run.person.sh_length_m / PinholeModelConfig().sh_length_m
+    assert true_scale == pytest.approx(0.8285, abs=1e-3)
+    ekf = PaperEkf(
+        dataclasses.replace(
+            scaled_config(),
+            depth_noise=DepthNoiseConfig(kind="d435i"),
+            keypoint_noise=KeypointNoiseConfig(),
+            gate=GateConfig(kind="chi2"),
+        )
+    )
+    for m in run.measurements():
+        ekf.update(m)
+    scale = ekf.scale_estimate
+    assert scale is not None
+    assert scale[0] == pytest.approx(true_scale, rel=0.02)
+    assert scale[1] < 0.02 * true_scale  # and it knows it
+
+
+# --- teaching range, reset on a new target --------------------------------------------------
+
+
+def test_far_frames_use_the_scale_without_changing_it() -> None:
+    ekf = PaperEkf(scaled_config(teach_max_depth_m=4.0, random_walk_sigma_per_sqrt_s=0.0))
+    t = 0
+    for _ in range(60):  # 2 s at 3 m: depth teaches s = 3 / 2.5 = 1.2
+        ekf.update(Measurement(t_ns=t, depth_m=3.0, keypoint_m=2.5))
+        t += DT_NS
+    taught = ekf.scale_estimate
+    assert taught is not None and taught[0] == pytest.approx(1.2, rel=0.01)
+    for _ in range(60):  # beyond 4 m: depth and keypoint disagree, s must not move
+        est = ekf.update(Measurement(t_ns=t, depth_m=6.5, keypoint_m=5.0))
+        t += DT_NS
+        assert est.keypoint_used and est.depth_used
+        assert ekf.scale_estimate == (taught[0], pytest.approx(taught[1], rel=1e-6))
+    # Keypoint alone at range: the distance follows s * kp = 1.2 * 7 = 8.4 m.
+    for _ in range(90):
+        est = ekf.update(Measurement(t_ns=t, keypoint_m=7.0))
+        t += DT_NS
+    assert est.distance_m == pytest.approx(taught[0] * 7.0, rel=0.01)
+
+
+def test_scale_resets_on_a_new_track_and_says_so() -> None:
+    ekf = PaperEkf(scaled_config(initial=1.0, initial_sigma=0.1))
+    t = 0
+    for _ in range(60):
+        ekf.update(Measurement(t_ns=t, depth_m=3.0, keypoint_m=2.5, track_id=4))
+        t += DT_NS
+    scale = ekf.scale_estimate
+    assert scale is not None and scale[0] == pytest.approx(1.2, rel=0.01)
+    # No person (track id None) and the same id again: no reset.
+    ekf.update(Measurement(t_ns=t, track_id=None))
+    t += DT_NS
+    ekf.update(Measurement(t_ns=t, track_id=4))
+    t += DT_NS
+    assert ekf.stats.scale_resets == 0
+    # A different id: s back to its prior before this frame's readings are used.
+    ekf.update(Measurement(t_ns=t, track_id=9))
+    assert ekf.stats.scale_resets == 1
+    scale = ekf.scale_estimate
+    assert scale is not None
+    assert scale[0] == 1.0
+    # Only the random walk over one frame is added to the prior's variance.
+    assert scale[1] ** 2 == pytest.approx(0.1**2 + 0.0005**2 * 0.033, rel=1e-9)
+
+
+def test_reset_policy_never_keeps_the_scale() -> None:
+    ekf = PaperEkf(scaled_config(reset="never"))
+    ekf.update(Measurement(t_ns=0, depth_m=3.0, keypoint_m=2.5, track_id=1))
+    before = ekf.scale_estimate
+    ekf.update(Measurement(t_ns=DT_NS, track_id=2))
+    assert ekf.stats.scale_resets == 0
+    after = ekf.scale_estimate
+    assert before is not None and after is not None and after[0] == before[0]
+
+
+def test_target_watch() -> None:
+    watch = TargetWatch()
+    assert [watch.changed(i) for i in (None, 3, 3, None, 3, 5, None, 5, 3)] == [
+        False,
+        False,
+        False,
+        False,
+        False,
+        True,
+        False,
+        False,
+        True,
+    ]
+    watch.reset()
+    assert watch.changed(8) is False
+
+
+# --- config ---------------------------------------------------------------------------------
+
+
+def test_scale_needs_the_keypoint_measurement_variant() -> None:
+    config = dataclasses.replace(
+        scaled_config(), ekf=EkfConfig(variant="keypoint_replaces_prediction")
+    )
+    with pytest.raises(
+        ValueError,
+        match=r"^scale.enabled needs ekf.variant keypoint_measurement "
+        r"\(the keypoint as a reading p / s of the state\), got "
+        r"'keypoint_replaces_prediction'$",
+    ):
+        PaperEkf(config)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"initial": 0.0}, "scale.initial must be a positive number, got 0.0"),
+        ({"initial_sigma": math.nan}, "scale.initial_sigma must be a positive number, got nan"),
+        (
+            {"random_walk_sigma_per_sqrt_s": -1.0},
+            "scale.random_walk_sigma_per_sqrt_s must be a number >= 0, got -1.0",
+        ),
+        ({"keypoint_relative": math.inf}, "scale.keypoint_relative must be a number >= 0, got inf"),
+        ({"reset": "sometimes"}, "scale.reset must be new_track or never, got 'sometimes'"),
+    ],
+)
+def test_scale_config_rejects_bad_values(kwargs: dict[str, object], message: str) -> None:
+    with pytest.raises(ValueError, match=f"^{message}$"):
+        ScaleConfig(**kwargs)  # type: ignore[arg-type]
+
+
+def test_scale_is_off_by_default() -> None:
+    config = EstimatorConfig()
+    assert config.scale.enabled is False and config.use_ego_velocity is False
+    ekf = PaperEkf(dataclasses.replace(config, kind="ekf"))
+    ekf.update(Measurement(t_ns=0, depth_m=3.0, keypoint_m=2.5))
+    assert ekf.scale_estimate is None
+
+
+# --- robustness -------------------------------------------------------------------------------
+
+reading = st.one_of(
+    st.none(), st.sampled_from([math.nan, math.inf, -1.0, 0.0, 1e9]), st.floats(0.2, 15.0)
+)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    rows=st.lists(
+        st.tuples(
+            st.integers(1, 3_000),
+            reading,
+            reading,
+            st.sampled_from([None, 1, 2]),
+            st.one_of(st.none(), st.just(math.nan), st.floats(-3.0, 3.0)),
+        ),
+        min_size=1,
+        max_size=60,
+    ),
+    gate=st.sampled_from(["paper", "chi2", "none"]),
+)
+def test_any_stream_keeps_the_scale_finite_and_positive(rows: list, gate: str) -> None:  # type: ignore[type-arg]
+    config = dataclasses.replace(
+        scaled_config(),
+        gate=GateConfig(kind=gate),
+        use_ego_velocity=True,  # type: ignore[arg-type]
+        depth_noise=DepthNoiseConfig(kind="d435i"),
+        keypoint_noise=KeypointNoiseConfig(),
+    )
+    ekf = PaperEkf(config)
+    t = 0
+    for step_ms, depth, kp, track, ego in rows:
+        t += step_ms * MS
+        est = ekf.update(
+            Measurement(t_ns=t, depth_m=depth, keypoint_m=kp, track_id=track, ego_velocity_mps=ego)
+        )
+        if est.initialized:
+            assert math.isfinite(est.distance_m) and math.isfinite(est.rate_mps)
+            assert est.variance_m2 > 0
+            scale = ekf.scale_estimate
+            assert scale is not None and scale[0] > 0 and scale[1] > 0
