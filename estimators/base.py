@@ -69,19 +69,22 @@ class DepthHistory:
         self.last_consistent: tuple[int, float, float] | None = None  # (t_ns, depth_m, sigma_m)
 
     def consistent(self, t_ns: int, depth_m: float, sigma_m: float) -> bool:
-        """True when at least `min_agree` kept readings no older than `history_s` agree with
-        this one: |d - d_j| <= k sqrt(sigma^2 + sigma_j^2) + max_rate (t - t_j), the k-sigma
-        test of a difference widened by how far the person can move in between."""
+        """True when at least `min_agree` and more than half of the kept readings no older
+        than `history_s` agree with this one: |d - d_j| <= k sqrt(sigma^2 + sigma_j^2)
+        + max_rate (t - t_j), the k-sigma test of a difference widened by how far the person
+        can move in between. The majority keeps a spike from vouching for itself until it
+        has lasted longer than half the history."""
         cfg = self.config
         oldest_ns = t_ns - round(cfg.history_s * 1e9)
-        agree = 0
+        agree = kept = 0
         for t_j, d_j, sigma_j in self._readings:
             if t_j < oldest_ns or t_j >= t_ns:
                 continue
+            kept += 1
             tolerance_m = cfg.k_sigma * math.sqrt(sigma_m * sigma_m + sigma_j * sigma_j)
             tolerance_m += cfg.max_rate_mps * (t_ns - t_j) * 1e-9
             agree += abs(depth_m - d_j) <= tolerance_m
-        return agree >= cfg.min_agree
+        return agree >= cfg.min_agree and 2 * agree > kept
 
     def reference(self, t_ns: int) -> tuple[float, float] | None:
         """(depth_m, tolerance widening m) of the newest consistent reading, if it is at most

@@ -96,8 +96,8 @@ class KeypointCheckConfig:
     When a frame has both readings, the depth reading is consistent with its own recent
     history, and |keypoint - depth| > k_sigma * sqrt(sigma_kp^2 + sigma_d^2), the keypoint
     is dropped for that frame (`stats.keypoint_rejected`). The depth is consistent when at
-    least `min_agree` of the last `history` valid depth readings (no older than
-    `history_s`) agree with it: |d - d_j| <= k_sigma * sqrt(sigma_d^2 + sigma_j^2)
+    least `min_agree`, and more than half, of the last `history` valid depth readings no
+    older than `history_s` agree with it: |d - d_j| <= k_sigma * sqrt(sigma_d^2 + sigma_j^2)
     + max_rate_mps * (t - t_j). Otherwise (a spike, a hole-ridden edge, a new target) both
     readings go on to the estimator and its gate. A frame with a keypoint and no depth is
     judged by the newest consistent depth reading if it is at most `hold_s` old, with the
@@ -107,11 +107,11 @@ class KeypointCheckConfig:
 
     enabled: bool = False
     k_sigma: float = 3.0
-    history: int = 6  # depth readings kept: 0.2 s at 30 Hz
-    min_agree: int = 4
-    history_s: float = 0.5
+    history: int = 6  # depth readings kept: 0.2 s at 30 Hz without holes
+    min_agree: int = 2
+    history_s: float = 2.0
     max_rate_mps: float = 3.0  # relative speed allowed between two depth readings
-    hold_s: float = 1.0
+    hold_s: float = 2.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.hold_s) and self.hold_s >= 0):

@@ -127,13 +127,14 @@ class LockoutRecovery:
     So: after `after` consecutive rejections whose readings all lie within `tolerance_sigma`
     innovation sigmas sqrt(S_i) of the least-squares line through them (a line, not a
     constant: the person moves), the reading is accepted (counted in `recoveries` and, when
-    given, `stats.gate_recoveries`), and the gate stays in re-anchoring: readings within
-    `tolerance_sigma` sqrt(S) of that line, extrapolated and refitted to the last `after`
-    accepted readings, are accepted although the inner gate rejects them, until the inner
-    gate accepts one itself (the estimate is back on the depth) or a reading leaves the line
-    (it starts a new run of rejections). The inner gate sees every reading, so its own state
-    (the paper gate's history) is kept. sqrt(S) >= the reading's own sigma, so the test is
-    no tighter than the sensor noise; the run length carries the evidence.
+    given, `stats.gate_recoveries`) and the gate re-anchors: it accepts what the inner gate
+    accepts and, besides, every reading within `tolerance_sigma` sqrt(S) of that line
+    (extrapolated, and refitted to the last `after` readings on it), until the inner gate has
+    accepted `after` readings in a row (the estimate is back on the depth) or `after`
+    readings in a row have left the line (the track is gone; they may start a new recovery).
+    The inner gate sees every reading, so its own state is kept. sqrt(S) >= the reading's
+    own sigma, so the test is no tighter than the sensor noise; the run length carries the
+    evidence.
     """
 
     def __init__(
@@ -143,8 +144,8 @@ class LockoutRecovery:
         tolerance_sigma: float,
         stats: EstimatorStats | None = None,
     ) -> None:
-        if after < 3:
-            raise ValueError(f"recover_after must be >= 3, got {after}")
+        if isinstance(after, bool) or after < 3:
+            raise ValueError(f"recover_after must be an integer >= 3, got {after}")
         if not (math.isfinite(tolerance_sigma) and tolerance_sigma > 0):
             raise ValueError(f"recover_tolerance_sigma must be positive, got {tolerance_sigma}")
         self.inner = inner
@@ -153,33 +154,47 @@ class LockoutRecovery:
         self.stats = stats
         self.recoveries = 0
         self._rejected: deque[_Sample] = deque(maxlen=after)
-        self._track: deque[_Sample] | None = None  # re-anchoring: the recovered readings
+        self._track: deque[_Sample] | None = None  # re-anchoring: the readings on the line
+        self._settled = 0  # re-anchoring: consecutive readings the inner gate accepted
 
     @property
     def reanchoring(self) -> bool:
-        """True between a recovery and the inner gate's next acceptance."""
+        """True between a recovery and the end of its re-anchoring."""
         return self._track is not None
 
     def accept(
         self, t_ns: int, depth_m: float, innovation_m: float, innovation_variance_m2: float
     ) -> bool:
-        if self.inner.accept(t_ns, depth_m, innovation_m, innovation_variance_m2):
-            self._rejected.clear()
-            self._track = None
-            return True
+        inner_ok = self.inner.accept(t_ns, depth_m, innovation_m, innovation_variance_m2)
         sample = (t_ns, depth_m, innovation_variance_m2)
-        if self._track is not None:
-            if _on_line(self._track, sample, self.tolerance_sigma):
-                self._track.append(sample)
+        track = self._track
+        if track is not None:
+            on_line = _on_line(track, sample, self.tolerance_sigma)
+            if inner_ok or on_line:
+                if on_line:
+                    track.append(sample)
+                self._rejected.clear()
+                self._settled = self._settled + 1 if inner_ok else 0
+                if self._settled >= self.after:
+                    self._track = None
                 return True
-            self._track = None
-        self._rejected.append(sample)
+            self._settled = 0
+            self._rejected.append(sample)
+            if len(self._rejected) < self.after:
+                return False
+            self._track = None  # `after` readings off the line: the track is gone
+        elif inner_ok:
+            self._rejected.clear()
+            return True
+        else:
+            self._rejected.append(sample)
         if len(self._rejected) < self.after or not _consistent(self._rejected, self.tolerance_sigma):
             return False
         self.recoveries += 1
         if self.stats is not None:
             self.stats.gate_recoveries += 1
         self._track = deque(self._rejected, maxlen=self.after)
+        self._settled = 0
         self._rejected.clear()
         return True
 
@@ -187,6 +202,7 @@ class LockoutRecovery:
         self.inner.reset()
         self._rejected.clear()
         self._track = None
+        self._settled = 0
 
 
 def _line_fit(samples: Iterable[_Sample], t0_ns: int) -> tuple[float, float]:

@@ -1,5 +1,10 @@
-"""`cbgraph demo`: simulate one of the paper's scenarios, run the paper's EKF and the smoother
-on it, print the paper's table and write the plot and CSVs."""
+"""`cbgraph demo`: the README's main job.
+
+By default (`--source sample`) it makes the sample recording (a ROS 2 bag with a real person
+composited at simulated distances), runs the real front end (YOLO11n-pose) and both
+estimators over it and prints the paper's table. `--source sim` simulates one of the paper's
+scenarios instead (no network), runs the paper's EKF and the smoother on it, prints the
+table and writes the plot and CSVs."""
 
 from __future__ import annotations
 
@@ -16,15 +21,20 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
     p = sub.add_parser(
         "demo",
-        help="simulate a paper scenario and compare the paper's EKF with the smoother",
-        description="Simulate one scenario (the person, a D435i and the pose network), run the "
-        "paper's EKF (data/configs/paper.yaml) and the smoother (data/configs/default.yaml) on "
-        "the same measurements, print the paper's table (|mean error|, RMSE, std in cm) and "
-        "write distance.png, measurements.csv, truth.csv, estimates_ekf.csv and "
-        "estimates_smoother.csv into --output.",
+        help="compare the paper's EKF with the smoother on the sample recording or a simulation",
+        description="--source sample (default): make the sample recording, run the real front "
+        "end (YOLO11n-pose) and the paper's EKF (data/configs/paper.yaml) and the smoother "
+        "(data/configs/default.yaml) over it, print the paper's table and write the outputs of "
+        "`cbgraph run` into --output/run. --source sim: simulate one scenario (no network), run "
+        "both estimators on the same measurements, print the paper's table (|mean error|, "
+        "RMSE, std in cm) and write distance.png, measurements.csv, truth.csv, "
+        "estimates_ekf.csv and estimates_smoother.csv into --output.",
     )
     p.add_argument(
-        "--source", choices=("sim",), default="sim", help="input: a simulated run (default)"
+        "--source",
+        choices=("sample", "sim"),
+        default="sample",
+        help="input: the sample recording through the real network (default), or a simulation",
     )
     p.add_argument(
         "--scenario",
@@ -46,6 +56,23 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.source == "sample":
+        return run_sample(args)
+    return run_sim(args)
+
+
+def run_sample(args: argparse.Namespace) -> int:
+    from cbgraph.cli.run import print_result
+    from cbgraph.pipeline.offline import run_sample_demo
+
+    if args.scenario != DEFAULT_SCENARIO or args.seed != 0 or args.max_seconds is not None:
+        print("note: --scenario, --seed and --max-seconds apply to --source sim only")
+    result = run_sample_demo(args.output)
+    print_result(result)
+    return 0 if result.completed else 1
+
+
+def run_sim(args: argparse.Namespace) -> int:
     from cbgraph.config import load_config
     from cbgraph.io.csv_files import EstimateCsvWriter, MeasurementCsvWriter
     from cbgraph.metrics import error_stats, online_series, smoothed_series

@@ -18,7 +18,7 @@ import csv
 import json
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -207,6 +207,7 @@ def run_offline(
     progress: bool = True,
     bag_storage: str = "mcap",
     frontend_factory: Callable[[Any], Any] | None = None,
+    estimator_configs: Mapping[str, Any] | None = None,
 ) -> RunResult:
     """Run the pipeline over the bag `input_path`, writing into `output_dir`.
 
@@ -218,6 +219,8 @@ def run_offline(
         max_frames: stop after this many paired frames (quick demos).
         frontend_factory: builds the front end from the colour intrinsics (default: the
             configured `VisionFrontend`, real network and weights).
+        estimator_configs: an `EstimatorConfig` per kind that should not use
+            `config.estimator` (the demo runs the EKF with the paper's settings).
 
     Raises:
         InputError (and subclasses): a bag that cannot be read, a missing topic, an image
@@ -257,7 +260,8 @@ def run_offline(
                 gt_cfg.max_gap_s,
                 source.path,
             )
-        estimators = {k: create(config.estimator, k) for k in kinds}
+        own = estimator_configs or {}
+        estimators = {k: create(own.get(k, config.estimator), k) for k in kinds}
         writers = _Outputs(outputs, kinds, bag_storage=bag_storage)
         total = source.message_count(source.color_topic)
         if max_frames is not None:
@@ -485,10 +489,12 @@ def run_sample_demo(
     run the real front end and both estimators (EKF and smoother) over it into
     `output_dir/run`. Returns the run's result (its table, counts and outputs)."""
     from cbgraph.config import load_config
+    from cbgraph.paths import config_path
     from cbgraph.sample.make import make_sample, sample_path
 
     output_dir = Path(output_dir)
     cfg = config if config is not None else load_config()
+    paper = load_config(config_path("paper"))
     bag = sample_path(output_dir / "sample")
     if not bag.exists():
         make_sample(output_dir / "sample")
@@ -500,4 +506,12 @@ def run_sample_demo(
 
         for kind in kinds:
             shutil.rmtree(RunOutputs(run_dir, kinds).bag(kind), ignore_errors=True)
-    return run_offline(cfg, bag, run_dir, kinds=kinds, progress=progress, max_frames=max_frames)
+    return run_offline(
+        cfg,
+        bag,
+        run_dir,
+        kinds=kinds,
+        progress=progress,
+        max_frames=max_frames,
+        estimator_configs={"ekf": paper.estimator},
+    )

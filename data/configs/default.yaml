@@ -18,9 +18,10 @@ estimator:
     enabled: true
     k_sigma: 3.0
     history: 6                     # valid depth readings kept
-    min_agree: 4                   # of them that must agree with the current one
-    history_s: 0.5
+    min_agree: 2                   # of them (and more than half) must agree with this one
+    history_s: 2.0                 # older readings are forgotten
     max_rate_mps: 3.0              # relative speed allowed between two depth readings
+    hold_s: 2.0                    # no depth this frame: the newest consistent one judges
   depth_noise:
     kind: d435i
     subpixel_px: 0.08

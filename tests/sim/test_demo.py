@@ -20,6 +20,8 @@ def test_demo_writes_its_files(tmp_path: Path, capsys: pytest.CaptureFixture[str
     rc = main(
         [
             "demo",
+            "--source",
+            "sim",
             "--scenario",
             "discrete",
             "--seed",
