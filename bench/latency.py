@@ -8,6 +8,12 @@ Writes bench/results/latency.md and bench/results/latency.json.
 
     PYTHONPATH=. python bench/latency.py                 # 100,000 frames each
     PYTHONPATH=. python bench/latency.py --frames 20000  # shorter
+    PYTHONPATH=. python bench/latency.py --frames 20000 --scale  # also with scale.enabled
+
+`--scale` times every estimator with and without the self-calibrating scale
+(docs/scale-and-ego.md; the EKF as `keypoint_measurement`, the variant the scale needs), after
+checking that the scaled smoother equals a three-state EKF with its Q, and writes
+bench/results/latency-scale.md and latency-scale.json instead.
 """
 
 from __future__ import annotations
@@ -25,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from estimators.base import Estimator
-from estimators.config import EstimatorConfig, GateConfig, SmootherConfig
+from estimators.config import EkfConfig, EstimatorConfig, GateConfig, ScaleConfig, SmootherConfig
 from estimators.records import Measurement
 from estimators.registry import create
 
@@ -108,6 +114,62 @@ def check_smoother_equals_kf() -> float:
     return worst
 
 
+def check_scaled_smoother_equals_ekf() -> float:
+    """Largest |smoother - EKF| (p, s, Var p) with `scale.enabled` over a 600-frame stream
+    whose every frame teaches (depth within `teach_max_depth_m`, robust none, no gate): the
+    EKF on [p, v, s] with the smoother's Q, the keypoint h = p / s linearised after the depth."""
+    scale = ScaleConfig(enabled=True, keypoint_relative=None)
+    config = EstimatorConfig(
+        kind="smoother",
+        gate=GateConfig(kind="none"),
+        smoother=SmootherConfig(robust="none"),
+        scale=scale,
+    )
+    smoother = create(config)
+    rng = np.random.default_rng(2)
+    sigma_d, true_scale = 0.05, 0.9
+    q = config.smoother.accel_sigma_mps2**2
+    x = np.zeros(3)
+    P = np.zeros((3, 3))
+    worst = 0.0
+
+    def correct(
+        x: np.ndarray, P: np.ndarray, H: np.ndarray, y: float, R: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        S = H @ P @ H + R
+        K = P @ H / S
+        return x + K * y, P - np.outer(K, K) * S
+
+    for k in range(600):
+        truth = 3.0 + 0.5 * math.sin(k / 40)
+        z = truth + rng.normal(0.0, sigma_d)
+        kp = truth / true_scale * (1 + rng.normal(0.0, 0.03))
+        sigma_k = config.keypoint_noise.floor_m + config.keypoint_noise.relative * kp
+        est = smoother.update(
+            Measurement(t_ns=k * FRAME_NS, depth_m=z, depth_sigma_m=sigma_d, keypoint_m=kp)
+        )
+        if k == 0:
+            x = np.array([z, 0.0, scale.initial])
+            P = np.diag(
+                [sigma_d**2, config.smoother.initial_rate_sigma_mps**2, scale.initial_sigma**2]
+            )
+        else:
+            dt = FRAME_NS * 1e-9
+            F = np.array([[1.0, dt, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+            Q = np.zeros((3, 3))
+            Q[:2, :2] = q * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])
+            Q[2, 2] = scale.random_walk_sigma_per_sqrt_s**2 * dt
+            x, P = F @ x, F @ P @ F.T + Q
+            x, P = correct(x, P, np.array([1.0, 0.0, 0.0]), z - x[0], sigma_d**2)
+        H = np.array([1 / x[2], 0.0, -x[0] / x[2] ** 2])
+        x, P = correct(x, P, H, kp - x[0] / x[2], sigma_k**2)
+        s = smoother.scale_estimate  # type: ignore[attr-defined]
+        worst = max(
+            worst, abs(est.distance_m - x[0]), abs(est.variance_m2 - P[0, 0]), abs(s[0] - x[2])
+        )
+    return worst
+
+
 @dataclass
 class Run:
     name: str
@@ -177,6 +239,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--lags", type=float, nargs="+", default=[0.5, 1.0, 2.0])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--output", type=Path, default=RESULTS)
+    parser.add_argument(
+        "--scale",
+        action="store_true",
+        help="time each estimator with and without scale.enabled (writes latency-scale.*)",
+    )
     args = parser.parse_args(argv)
     if args.frames < 2000:
         parser.error("--frames must be at least 2000 (first and last 1,000 are compared)")
@@ -187,9 +254,30 @@ def main(argv: list[str] | None = None) -> int:
         print(f"FAIL: smoother differs from the Kalman filter by {worst:.3g}", file=sys.stderr)
         return 1
     print(f"check: smoother = KF on a linear stream to {worst:.1e}")
+    worst_scaled: float | None = None
+    if args.scale:
+        worst_scaled = check_scaled_smoother_equals_ekf()
+        if worst_scaled > 1e-6:
+            print(
+                f"FAIL: the scaled smoother differs from the 3-state EKF by {worst_scaled:.3g}",
+                file=sys.stderr,
+            )
+            return 1
+        print(f"check: scaled smoother = 3-state EKF with its Q to {worst_scaled:.1e}")
 
     ms, truth = simulate(args.frames, args.seed)
     configs: list[tuple[str, EstimatorConfig]] = [("ekf", EstimatorConfig(kind="ekf"))]
+    if args.scale:
+        configs.append(
+            (
+                "ekf, scale",
+                EstimatorConfig(
+                    kind="ekf",
+                    ekf=EkfConfig(variant="keypoint_measurement"),
+                    scale=ScaleConfig(enabled=True),
+                ),
+            )
+        )
     for lag in args.lags:
         configs.append(
             (
@@ -197,6 +285,17 @@ def main(argv: list[str] | None = None) -> int:
                 EstimatorConfig(kind="smoother", smoother=SmootherConfig(lag_s=lag)),
             )
         )
+        if args.scale:
+            configs.append(
+                (
+                    f"smoother lag {lag:g} s, scale",
+                    EstimatorConfig(
+                        kind="smoother",
+                        smoother=SmootherConfig(lag_s=lag),
+                        scale=ScaleConfig(enabled=True),
+                    ),
+                )
+            )
     load_start = os.getloadavg()
     runs = []
     for name, config in configs:
@@ -229,7 +328,8 @@ def main(argv: list[str] | None = None) -> int:
     command = " ".join(["python", *sys.argv])
     verdicts = budget_verdicts(runs)
     args.output.mkdir(parents=True, exist_ok=True)
-    (args.output / "latency.json").write_text(
+    stem = "latency-scale" if args.scale else "latency"
+    (args.output / f"{stem}.json").write_text(
         json.dumps(
             {
                 "command": command,
@@ -243,18 +343,25 @@ def main(argv: list[str] | None = None) -> int:
         )
         + "\n"
     )
-    (args.output / "latency.md").write_text(markdown(runs, machine, command, verdicts, worst))
-    print(f"wrote {args.output / 'latency.md'} and latency.json")
+    (args.output / f"{stem}.md").write_text(
+        markdown(runs, machine, command, verdicts, worst, worst_scaled)
+    )
+    print(f"wrote {args.output / stem}.md and {stem}.json")
     return 0
 
 
 def budget_verdicts(runs: list[Run]) -> dict[str, str]:
     out = {}
     for r in runs:
-        if r.name == "ekf":
-            out["ekf p99 < 0.1 ms"] = _pass(r.p99_ms < BUDGETS["ekf_p99_ms"])
+        if r.name in ("ekf", "ekf, scale"):
+            label = "ekf" if r.name == "ekf" else "ekf with scale"
+            out[f"{label} p99 < 0.1 ms"] = _pass(r.p99_ms < BUDGETS["ekf_p99_ms"])
         if r.name == "smoother lag 1 s":
             out["smoother p99 < 1 ms at 1 s lag"] = _pass(
+                r.p99_ms < BUDGETS["smoother_p99_ms_at_1s"]
+            )
+        if r.name == "smoother lag 1 s, scale":
+            out["smoother with scale p99 < 1 ms at 1 s lag"] = _pass(
                 r.p99_ms < BUDGETS["smoother_p99_ms_at_1s"]
             )
         out[f"{r.name}: flatness < 1.2"] = _pass(r.flatness < BUDGETS["flatness"])
@@ -272,6 +379,7 @@ def markdown(
     command: str,
     verdicts: dict[str, str],
     worst: float,
+    worst_scaled: float | None = None,
 ) -> str:
     lines = [
         "# Estimator update latency",
@@ -283,7 +391,13 @@ def markdown(
         f"start, {_load(machine['load_average_end'])} at the end (the cores are shared).",
         "",
         f"Correctness first: the smoother equals a Kalman filter on a linear stream to {worst:.1e};"
-        " each estimator's RMSE against the simulated truth is below its bound.",
+        + (
+            ""
+            if worst_scaled is None
+            else " with `scale.enabled` it equals a three-state EKF with its Q (every frame"
+            f" teaching) to {worst_scaled:.1e};"
+        )
+        + " each estimator's RMSE against the simulated truth is below its bound.",
         "",
         "| estimator | frames | p50 ms | p99 ms | max ms | p99 first 1k | p99 last 1k | flatness |"
         " RSS growth MiB | RMSE m | smoothed RMSE m | CPU p50 ms | CPU p99 ms |",

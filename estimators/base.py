@@ -66,7 +66,8 @@ class DepthHistory:
     def __init__(self, config: KeypointCheckConfig) -> None:
         self.config = config
         self._readings: deque[tuple[int, float, float]] = deque(maxlen=config.history)
-        self.last_consistent: tuple[int, float, float] | None = None  # (t_ns, depth_m, sigma_m)
+        # The newest reading that passed `consistent`: (t_ns, depth_m, sigma_m).
+        self._last_consistent: tuple[int, float, float] | None = None
 
     def consistent(self, t_ns: int, depth_m: float, sigma_m: float) -> bool:
         """True when at least `min_agree` and more than half of the kept readings no older
@@ -86,16 +87,27 @@ class DepthHistory:
             agree += abs(depth_m - d_j) <= tolerance_m
         return agree >= cfg.min_agree and 2 * agree > kept
 
-    def reference(self, t_ns: int) -> tuple[float, float] | None:
-        """(depth_m, tolerance widening m) of the newest consistent reading, if it is at most
-        `hold_s` old: the judge of a keypoint in a frame without depth."""
+    @property
+    def last_consistent(self) -> tuple[int, float, float] | None:
+        """(t_ns, depth_m, sigma_m) of the newest reading that passed `consistent`."""
+        return self._last_consistent
+
+    def mark_consistent(self, t_ns: int, depth_m: float, sigma_m: float) -> None:
+        self._last_consistent = (t_ns, depth_m, sigma_m)
+
+    def reference(self, t_ns: int) -> tuple[float, float, float] | None:
+        """(depth_m, sigma_m, tolerance widening m) to judge a keypoint in a frame without
+        depth: the newest consistent reading, if at most `hold_s` old, its tolerance widened
+        by max_rate_mps * its age. Held, not extrapolated at the depth's rate: a rate carried
+        over a gap overshoots as soon as the person stops (a runner stopping beyond the
+        depth's range), and the hold is short."""
         last = self.last_consistent
         if last is None:
             return None
         age_s = (t_ns - last[0]) * 1e-9
         if age_s > self.config.hold_s or age_s <= 0.0:
             return None
-        return last[1], self.config.max_rate_mps * age_s
+        return last[1], last[2], self.config.max_rate_mps * age_s
 
     def add(self, t_ns: int, depth_m: float, sigma_m: float) -> None:
         """Keep a valid reading, whether or not it was consistent: a lasting change of level
@@ -104,7 +116,8 @@ class DepthHistory:
 
     def clear(self) -> None:
         self._readings.clear()
-        self.last_consistent = None
+        self._last_consistent = None
+
 
 
 class MeasurementGuard:
@@ -133,6 +146,7 @@ class MeasurementGuard:
         self.last_t_ns: int | None = None
         check = config.keypoint_check
         self._depth_history = DepthHistory(check) if check.enabled else None
+        self._dropping = False  # the last judged keypoint was dropped
 
     def admit(self, t_ns: int) -> float | None:
         if isinstance(t_ns, bool) or not isinstance(t_ns, int):
@@ -195,22 +209,27 @@ class MeasurementGuard:
             history.add(t_ns, depth_m, d_sigma)
             if not consistent:
                 return False
-            history.last_consistent = (t_ns, depth_m, d_sigma)
+            history.mark_consistent(t_ns, depth_m, d_sigma)
             reference_m, sigma_m, widening_m = depth_m, d_sigma, 0.0
         else:
             reference = history.reference(t_ns)
-            if reference is None or history.last_consistent is None:
+            if reference is None:
                 return False
-            reference_m, widening_m = reference
-            sigma_m = history.last_consistent[2]
+            reference_m, sigma_m, widening_m = reference
         if keypoint_m is None or kp_sigma is None:
             return False
+        if self._dropping:
+            # Hysteresis: the keypoint's error is a slow bias (posture, lean, size), so one
+            # just inside k sigma right after one outside is most likely still biased.
+            k = self.config.keypoint_check.release_k_sigma
         # |kp - d| > k sqrt(sigma_kp^2 + sigma_d^2): the two readings' difference has that
         # sigma when their errors are independent; plus how far the person can have moved.
         tolerance_m = k * math.sqrt(kp_sigma * kp_sigma + sigma_m * sigma_m) + widening_m
-        return abs(keypoint_m - reference_m) > tolerance_m
+        self._dropping = abs(keypoint_m - reference_m) > tolerance_m
+        return self._dropping
 
     def reset(self) -> None:
         self.last_t_ns = None
         if self._depth_history is not None:
             self._depth_history.clear()
+        self._dropping = False

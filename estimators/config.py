@@ -101,8 +101,10 @@ class KeypointCheckConfig:
     + max_rate_mps * (t - t_j). Otherwise (a spike, a hole-ridden edge, a new target) both
     readings go on to the estimator and its gate. A frame with a keypoint and no depth is
     judged by the newest consistent depth reading if it is at most `hold_s` old, with the
-    tolerance widened by max_rate_mps * its age (lying down, the short S-H line often has
-    no valid depth, and the keypoint reads 3-10x too far).
+    tolerance widened by max_rate_mps * its age (lying down, the short S-H line often has no valid depth, and
+    the keypoint reads 3-10x too far). Hysteresis: after a dropped keypoint, the next one
+    judged is dropped already beyond `release_k_sigma` (<= k_sigma) combined sigmas, so a
+    keypoint hovering at the threshold does not flip the estimate frame by frame.
     """
 
     enabled: bool = False
@@ -111,15 +113,21 @@ class KeypointCheckConfig:
     min_agree: int = 2
     history_s: float = 2.0
     max_rate_mps: float = 3.0  # relative speed allowed between two depth readings
-    hold_s: float = 2.0
+    hold_s: float = 0.5
+    release_k_sigma: float = 1.5
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.hold_s) and self.hold_s >= 0):
-            raise ValueError(f"keypoint_check.hold_s must be a number >= 0, got {self.hold_s}")
         for name in ("k_sigma", "history_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"keypoint_check.{name} must be a positive number, got {value}")
+        rel = self.release_k_sigma
+        if not (math.isfinite(rel) and 0 < rel <= self.k_sigma):
+            raise ValueError(
+                f"keypoint_check.release_k_sigma must be in (0, k_sigma ({self.k_sigma})], got {rel}"
+            )
+        if not (math.isfinite(self.hold_s) and self.hold_s >= 0):
+            raise ValueError(f"keypoint_check.hold_s must be a number >= 0, got {self.hold_s}")
         if not (math.isfinite(self.max_rate_mps) and self.max_rate_mps >= 0):
             raise ValueError(
                 f"keypoint_check.max_rate_mps must be a number >= 0, got {self.max_rate_mps}"

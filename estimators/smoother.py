@@ -28,7 +28,25 @@ Ego motion (`use_ego_velocity`, docs/scale-and-ego.md): the state's rate is the 
 own and the camera's travel over the interval (`EgoInput.displacement_m`) is a known input
 on the motion factor's right-hand side, b = W [travel, 0]; the prediction for the gate and
 the coasting prediction add it too; `Estimate.rate_mps` (and the smoothed one) report the
-distance's rate v + u. `scale.enabled` is not supported here yet (a clear ValueError).
+distance's rate v + u.
+
+Scale (`scale.enabled`, docs/scale-and-ego.md): the key X(k) is the 3-vector [p, v, s], s the
+person's scale (one copy per frame, so no variable outlives the window and marginalisation
+stays sound). The motion factor gains a third row, the random walk s_k - s_{k-1} with
+variance sigma_rw^2 dt (`motion_factor3`; sigma floored at `MIN_SCALE_RANDOM_WALK`). The
+keypoint reading h = p / s is linearised once, at the prediction corrected by this frame's
+depth (where the EKF linearises it), as a linear `JacobianFactor` row (`keypoint_factor`).
+Only a frame with a used depth reading within `teach_max_depth_m` teaches s; on any other
+frame each reading of p (the depth; the keypoint as s kp with variance
+(s sigma)^2 + (kp sigma_s)^2) enters with its row made orthogonal to s under the
+prediction's covariance, h' = h - (P h)_s / P_ss e_s, so that it changes neither s nor its
+variance (the EKF's consider update leaves s alone too; p's gain is then that of its
+variance given s). Such a depth factor is the robust factor's linearisation (weight at the
+prediction) as a linear factor. A change of target (`scale.reset: new_track`) cuts the
+random walk's link for that frame: its third row becomes the prior s_k ~ N(initial,
+initial_sigma^2 + sigma_rw^2 dt) (`stats.scale_resets`); p, v and the window are kept. A
+track lost for more than `max_gap_s` (the same person) keeps s when the window restarts.
+`scale_estimate` gives (s, sigma_s); `state` the [p, v] block, `joint_state` all of it.
 
 Gate: before adding a depth factor, the prediction F x_{k-1}, F P F^T + Q from the last
 online estimate (its joint marginal) gives y = z - p^- and S = P^-_pp + R for `make_gate`;
@@ -68,9 +86,25 @@ from estimators.config import EstimatorConfig
 from estimators.ekf import MAX_READING_M
 from estimators.gates import Gate, make_gate
 from estimators.records import Estimate, Measurement, SmoothedEstimate
-from estimators.scale import EgoInput
+from estimators.scale import (
+    EgoInput,
+    TargetWatch,
+    keypoint_jacobian,
+    keypoint_model,
+    readings_config,
+    teaches_scale,
+)
 
-__all__ = ["BACKENDS", "ROBUST_KINDS", "FixedLagSmoother", "motion_factor", "whitened_motion"]
+__all__ = [
+    "BACKENDS",
+    "MIN_SCALE_RANDOM_WALK",
+    "ROBUST_KINDS",
+    "FixedLagSmoother",
+    "keypoint_factor",
+    "motion_factor",
+    "motion_factor3",
+    "whitened_motion",
+]
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
@@ -84,6 +118,20 @@ RECOVERY_INFLATION = 2.0
 _GTSAM_ERRORS = (RuntimeError, ValueError, IndexError)
 _ZERO2 = np.zeros(2)
 _UNIT2 = gtsam.noiseModel.Unit.Create(2)
+_ZERO3 = np.zeros(3)
+_UNIT1 = gtsam.noiseModel.Unit.Create(1)
+_UNIT3 = gtsam.noiseModel.Unit.Create(3)
+_E0_3 = np.array([1.0, 0.0, 0.0])  # the row of a reading of p in [p, v, s]
+
+# `scale.enabled`: the smoother's floor on the scale's random walk, per sqrt(s). The motion
+# factor is whitened by Q^-1/2, so Q_ss = sigma^2 dt must be > 0; 1e-6 drifts 6e-5 in an
+# hour, nothing next to the EKF's exact zero.
+MIN_SCALE_RANDOM_WALK = 1e-6
+# A keypoint whose correction would leave s below this is not used (counted in
+# `stats.invalid_keypoints`), as in the EKF (s must stay > 0 for h = p / s).
+_MIN_SCALE = 1e-3
+
+Row = tuple[NDArray[np.float64], float]  # (h, R): a linear reading h x with variance R
 
 
 class _Frame(NamedTuple):
@@ -138,9 +186,97 @@ def motion_factor(
     return gtsam.LinearContainerFactor(jacobian, origin)
 
 
+# --- the three-component state [p, v, s] (`scale.enabled`) ------------------------------
+
+
+def scale_variance(dt_s: float, random_walk_sigma_per_sqrt_s: float) -> float:
+    """Q_ss = sigma^2 dt of the scale's random walk over `dt_s` (sigma floored at
+    `MIN_SCALE_RANDOM_WALK`)."""
+    sigma = max(random_walk_sigma_per_sqrt_s, MIN_SCALE_RANDOM_WALK)
+    return sigma * sigma * dt_s
+
+
+def transition3(dt_s: float, reset: bool = False) -> Matrix:
+    """F(dt) of [p, v, s]: [[1, dt, 0], [0, 1, 0], [0, 0, 1]]; with `reset` the s row is 0
+    (a new person's s does not depend on the previous one)."""
+    return np.array([[1.0, dt_s, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0 if reset else 1.0]])
+
+
+def process_noise3(dt_s: float, accel_sigma_mps2: float, var_s: float) -> Matrix:
+    """Q (3x3) = blockdiag(Q_cv(dt), var_s): `var_s` is the random walk's sigma^2 dt, or on
+    a reset the variance of the scale's new prior."""
+    Q = np.zeros((3, 3))
+    Q[:2, :2] = process_noise(dt_s, accel_sigma_mps2)
+    Q[2, 2] = var_s
+    return Q
+
+
+def motion_factor3(
+    key_prev: int,
+    key: int,
+    dt_s: float,
+    accel_sigma_mps2: float,
+    var_s: float,
+    travel_m: float = 0.0,
+    reset_scale: float | None = None,
+) -> gtsam.LinearContainerFactor:
+    """The motion factor on [p, v, s]: W (x_k - F x_{k-1} - u), Q = blockdiag(Q_cv, var_s),
+    W = Q^-1/2 block-diagonal, as one exact linear `JacobianFactor` (see `motion_factor`).
+
+    Rows 1-2: constant velocity with the known input u_p = `travel_m`. Row 3: the scale's
+    random walk s_k - s_{k-1} with variance `var_s`; with `reset_scale` (a new target) the
+    between-link is cut and row 3 is a prior s_k ~ N(reset_scale, var_s) instead.
+    """
+    A1cv, A2cv = whitened_motion(dt_s, accel_sigma_mps2)
+    w_s = 1.0 / math.sqrt(var_s)
+    A1 = np.zeros((3, 3))
+    A2 = np.zeros((3, 3))
+    A1[:2, :2], A2[:2, :2] = A1cv, A2cv
+    A2[2, 2] = w_s
+    b = np.zeros(3)
+    if travel_m != 0.0:
+        b[:2] = A2cv @ np.array([travel_m, 0.0])
+    if reset_scale is None:
+        A1[2, 2] = -w_s
+    else:
+        b[2] = w_s * reset_scale
+    jacobian = gtsam.JacobianFactor(key_prev, A1, key, A2, b, _UNIT3)
+    origin = gtsam.Values()
+    origin.insert(key_prev, _ZERO3)
+    origin.insert(key, _ZERO3)
+    return gtsam.LinearContainerFactor(jacobian, origin)
+
+
+def keypoint_factor(
+    key: int, keypoint_m: float, sigma_m: float, x_lin: Vector
+) -> tuple[gtsam.LinearContainerFactor, Row]:
+    """The keypoint reading h(x) = p / s linearised at `x_lin` = [p, v, s]: the whitened row
+    (H x - (kp - h(x_lin) + H x_lin)) / sigma, H = [1/s, 0, -p/s^2], as a linear
+    `JacobianFactor` in absolute coordinates (zero linearisation point, see
+    `motion_factor`). Returns the factor and (H, sigma^2) for the covariance recursion.
+    """
+    p, s = float(x_lin[0]), float(x_lin[2])
+    h_p, h_s = keypoint_jacobian(p, s)
+    H = np.array([h_p, 0.0, h_s])
+    # kp ~ h(x_lin) + H (x - x_lin): a linear reading of H x equal to kp - h(x_lin) + H x_lin.
+    z = keypoint_m - keypoint_model(p, s) + h_p * p + h_s * s
+    jacobian = gtsam.JacobianFactor(key, (H / sigma_m)[None, :], np.array([z / sigma_m]), _UNIT1)
+    origin = gtsam.Values()
+    origin.insert(key, _ZERO3)
+    return gtsam.LinearContainerFactor(jacobian, origin), (H, sigma_m * sigma_m)
+
+
+def _scalar_update(x: Vector, P: Matrix, h: Vector, y: float, R: float) -> tuple[Vector, Matrix]:
+    """Kalman update of (x, P) with a linear reading of row h, innovation y, variance R."""
+    Ph = P @ h
+    S = float(h @ Ph) + R
+    return x + Ph * (y / S), P - np.outer(Ph, Ph) / S
+
+
 class FixedLagSmoother:
-    """Fixed-lag smoother on [distance, rate]: one `Estimate` per `Measurement`, with the
-    smoothed estimate of the oldest frame still in the window (about `lag_s` ago).
+    """Fixed-lag smoother on [distance, rate] (and the person's scale with `scale.enabled`):
+    one `Estimate` per `Measurement`, with the smoothed estimate of the oldest frame still in
+    the window (about `lag_s` ago).
 
     Attributes:
         config: the estimator configuration (`config.smoother`, `config.gate`, noise models).
@@ -163,12 +299,12 @@ class FixedLagSmoother:
             value = getattr(cfg, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"smoother.{name} must be a positive number, got {value}")
-        if config.scale.enabled:
-            raise ValueError(
-                "scale.enabled is not supported by the smoother yet (docs/scale-and-ego.md); "
-                "use kind ekf with ekf.variant keypoint_measurement"
-            )
         self.config = config
+        # The person's scale (docs/scale-and-ego.md): the state is [p, v, s], 3-vector keys.
+        self._scaled = config.scale.enabled
+        self._target = TargetWatch()
+        self._reset_scale = False  # this frame starts a new target (`scale.reset`)
+        self._keypoint_invalid = False  # this frame's keypoint was not usable (`_add_keypoint3`)
         self.stats = EstimatorStats()
         self.track_restarts = 0
         # The drone's own motion as a known input (docs/scale-and-ego.md): the state's rate is
@@ -177,16 +313,17 @@ class FixedLagSmoother:
         self._ego = EgoInput(self.stats) if config.use_ego_velocity else None
         self._travel_m = 0.0
         self._frame_ego_mps = 0.0
-        self._guard = MeasurementGuard(config, self.stats)
+        self._guard = MeasurementGuard(readings_config(config), self.stats)
         self._gate: Gate = make_gate(config.gate)
         self._mestimator = _mestimator(cfg.robust, cfg.robust_threshold)
         self._solver: gtsam.FixedLagSmoother | None = None
         self._window: deque[_Frame] = deque()
         self._window_full = False
         # Covariance recursion over the window, oldest first (see `_solve`): P_{j|k} and
-        # Cov(x_j, x_k | readings to k) for every frame j in the window, shape (n, 2, 2).
-        self._smoothed_P = np.zeros((0, 2, 2))
-        self._cross_P = np.zeros((0, 2, 2))
+        # Cov(x_j, x_k | readings to k) for every frame j in the window, shape (n, d, d).
+        d = 3 if self._scaled else 2
+        self._smoothed_P = np.zeros((0, d, d))
+        self._cross_P = np.zeros((0, d, d))
         self._key = -1
         self._t0_ns: int | None = None
         self._x: Vector | None = None
@@ -220,10 +357,26 @@ class FixedLagSmoother:
 
     @property
     def state(self) -> tuple[Vector, Matrix] | None:
-        """Copies of the online (x, P), or None before initialisation."""
+        """Copies of the online (x, P) of [p, v], or None before initialisation (with
+        `scale.enabled`, the [p, v] block, as the EKF's `state`; see `joint_state`)."""
+        if self._x is None or self._P is None:
+            return None
+        return self._x[:2].copy(), self._P[:2, :2].copy()
+
+    @property
+    def joint_state(self) -> tuple[Vector, Matrix] | None:
+        """Copies of the whole online (x, P): [p, v] or, with `scale.enabled`, [p, v, s]."""
         if self._x is None or self._P is None:
             return None
         return self._x.copy(), self._P.copy()
+
+    @property
+    def scale_estimate(self) -> tuple[float, float] | None:
+        """(s, sigma_s) of the person's scale at the newest frame; None without
+        `scale.enabled` or before initialisation."""
+        if not self._scaled or self._x is None or self._P is None:
+            return None
+        return float(self._x[2]), math.sqrt(float(self._P[2, 2]))
 
     @property
     def window_stamps_ns(self) -> list[int]:
@@ -244,6 +397,8 @@ class FixedLagSmoother:
         self._last = None
         self._travel_m = 0.0
         self._frame_ego_mps = 0.0
+        self._target.reset()
+        self._reset_scale = False
         if self._ego is not None:
             self._ego.reset()
 
@@ -257,6 +412,12 @@ class FixedLagSmoother:
         readings = self._guard.readings(self._plausible(measurement))
         ego = self._ego
         self._travel_m = 0.0 if ego is None else ego.displacement_m(measurement, dt_s)
+        if self._scaled:
+            new_target = self._target.changed(measurement.track_id)  # called on every frame
+            self._reset_scale = (
+                new_target and self._x is not None and self.config.scale.reset == "new_track"
+            )
+            self.stats.scale_resets += self._reset_scale
         if self._t0_ns is None:
             self._t0_ns = t_ns
         # Seconds since the first stamp: small doubles keep sub-microsecond resolution.
@@ -272,7 +433,7 @@ class FixedLagSmoother:
             if gap_s > self.config.smoother.max_gap_s:
                 if has_reading:
                     self.track_restarts += 1
-                    estimate = self._start(t_ns, t_s, readings)
+                    estimate = self._start(t_ns, t_s, readings, dt_s)
                 else:
                     estimate = self._coast(t_ns, t_s, dt_s)
             else:
@@ -286,8 +447,11 @@ class FixedLagSmoother:
 
     # --- frames -------------------------------------------------------------------------------
 
-    def _start(self, t_ns: int, t_s: float, r: Readings) -> Estimate:
-        """A new window from this frame's readings (the first frame, or after a long gap)."""
+    def _start(self, t_ns: int, t_s: float, r: Readings, dt_s: float | None = None) -> Estimate:
+        """A new window from this frame's readings (the first frame, or after a long gap;
+        `dt_s`: the interval since the previous frame, None for the first)."""
+        if self._scaled:
+            return self._start3(t_ns, t_s, r, dt_s)
         self._drop_window()
         self._gate.reset()
         if r.depth_m is not None and r.depth_sigma_m is not None:
@@ -325,13 +489,94 @@ class FixedLagSmoother:
         self.stats.keypoint_used += keypoint_used
         return self._estimate(t_ns, depth_used, keypoint_used, False, smoothed)
 
+    def _start3(self, t_ns: int, t_s: float, r: Readings, dt_s: float | None) -> Estimate:
+        """`_start` on [p, v, s]: the scale's prior is the config's (first frame, new
+        target) or the scale carried over the gap (the same person), plus its random walk."""
+        self._drop_window()
+        self._gate.reset()
+        s0, var_s0 = self._scale_prior(dt_s)
+        rate_sigma = self.config.smoother.initial_rate_sigma_mps
+        depth = r.depth_m is not None and r.depth_sigma_m is not None
+        if r.depth_m is not None and r.depth_sigma_m is not None:
+            p0, var_p0 = r.depth_m, r.depth_sigma_m * r.depth_sigma_m
+            self._gate.accept(t_ns, p0, 0.0, 2.0 * var_p0)  # as in `_start`
+        else:
+            assert r.keypoint_m is not None and r.keypoint_sigma_m is not None
+            # The keypoint alone: p0 = s0 kp with the variance of the prior on p the
+            # keypoint factor becomes (see `_add_keypoint3`).
+            p0 = s0 * r.keypoint_m
+            var_p0 = (s0 * r.keypoint_sigma_m) ** 2 + r.keypoint_m**2 * var_s0
+        x0 = np.array([p0, 0.0, s0])
+        P0 = np.diag([var_p0, rate_sigma * rate_sigma, var_s0])
+        key = self._next_key()
+        graph = gtsam.NonlinearFactorGraph()
+        graph.add(
+            gtsam.PriorFactorVector(
+                key,
+                np.array([0.0, 0.0, s0]),
+                gtsam.noiseModel.Diagonal.Precisions(np.array([0.0, rate_sigma**-2, 1.0 / var_s0])),
+            )
+        )
+        depth_var = self._add_depth(graph, key, r, x0)
+        # x0 already holds the depth reading, so the keypoint is linearised there.
+        teach = depth and teaches_scale(self.config.scale, r.depth_m)
+        self._keypoint_invalid = False
+        keypoint_row = self._add_keypoint3(graph, key, r, x0, P0, teach)
+        self.stats.invalid_keypoints += self._keypoint_invalid
+        depth_used, keypoint_used = depth_var is not None, keypoint_row is not None
+        try:
+            self._solver = self._new_solver()
+            x, P, smoothed = self._solve(graph, key, x0, t_s, t_ns, None, [])
+        except _GTSAM_ERRORS:
+            self.stats.solver_recoveries += 1  # as in `_start`
+            self._drop_window()
+            x, P, smoothed = x0, P0, None
+            keypoint_used = keypoint_used and r.depth_m is None
+        self._x, self._P, self._t_s, self._t_ns = x, P, t_s, t_ns
+        self._last_reading_t_ns = t_ns
+        self.stats.depth_used += depth_used
+        self.stats.keypoint_used += keypoint_used
+        return self._estimate(t_ns, depth_used, keypoint_used, False, smoothed)
+
+    def _scale_prior(self, dt_s: float | None) -> tuple[float, float]:
+        """(mean, variance) of the scale at a window's first frame: the config's prior on the
+        first frame and on a new target, else the current scale; plus the random walk over
+        `dt_s` where there was a previous frame (the EKF's reset-then-predict)."""
+        cfg = self.config.scale
+        walk = 0.0 if dt_s is None else scale_variance(dt_s, cfg.random_walk_sigma_per_sqrt_s)
+        if self._x is None or self._P is None or self._reset_scale:
+            return cfg.initial, cfg.initial_sigma * cfg.initial_sigma + walk
+        return float(self._x[2]), float(self._P[2, 2]) + walk
+
+    def _predict(self, dt_s: float, x: Vector, P: Matrix) -> tuple[Vector, Matrix]:
+        """x^- = F x + u, P^- = F P F^T + Q over `dt_s` (with the scale: F, Q of
+        `_model3`, and on a new target s^- = the scale's prior)."""
+        if not self._scaled:
+            F = self.transition(dt_s)
+            x_pred = F @ x
+            x_pred[0] += self._travel_m  # the known input (0 without `use_ego_velocity`)
+            return x_pred, F @ P @ F.T + self.process_noise(dt_s)
+        F, Q = self._model3(dt_s)
+        x_pred = F @ x
+        x_pred[0] += self._travel_m
+        if self._reset_scale:
+            x_pred[2] = self.config.scale.initial
+        return x_pred, F @ P @ F.T + Q
+
+    def _model3(self, dt_s: float) -> tuple[Matrix, Matrix]:
+        """F and Q of [p, v, s] over `dt_s` for this frame (a new target: `transition3`'s
+        reset and Q_ss = the prior's variance plus the walk)."""
+        cfg = self.config.scale
+        var_s = scale_variance(dt_s, cfg.random_walk_sigma_per_sqrt_s)
+        if self._reset_scale:
+            var_s += cfg.initial_sigma * cfg.initial_sigma
+        F = transition3(dt_s, self._reset_scale)
+        return F, process_noise3(dt_s, self.config.smoother.accel_sigma_mps2, var_s)
+
     def _step(
         self, t_ns: int, t_s: float, dt_s: float, r: Readings, x: Vector, P: Matrix
     ) -> Estimate:
-        F = self.transition(dt_s)
-        x_pred = F @ x
-        x_pred[0] += self._travel_m  # the known input (0 without `use_ego_velocity`)
-        P_pred = F @ P @ F.T + self.process_noise(dt_s)
+        x_pred, P_pred = self._predict(dt_s, x, P)
 
         depth_gated = False
         accept_depth = False
@@ -343,11 +588,13 @@ class FixedLagSmoother:
                 depth_gated = True
                 self.stats.depth_gated += 1
 
-        result = self._try_frame(t_ns, t_s, dt_s, r, x_pred, accept_depth)
+        self._keypoint_invalid = False
+        result = self._try_frame(t_ns, t_s, dt_s, r, x_pred, P_pred, accept_depth)
         if result is None:
             self.stats.solver_recoveries += 1
             self._reseed(x, RECOVERY_INFLATION * P)
-            result = self._try_frame(t_ns, t_s, dt_s, r, x_pred, accept_depth)
+            result = self._try_frame(t_ns, t_s, dt_s, r, x_pred, P_pred, accept_depth)
+        self.stats.invalid_keypoints += self._keypoint_invalid
         if result is None:
             # The rebuilt window failed too: skip this frame's readings, keep the prediction,
             # and rebuild the window from it on the next frame.
@@ -363,9 +610,21 @@ class FixedLagSmoother:
         return self._estimate(t_ns, depth_used, keypoint_used, depth_gated, smoothed)
 
     def _try_frame(
-        self, t_ns: int, t_s: float, dt_s: float, r: Readings, x_pred: Vector, use_depth: bool
+        self,
+        t_ns: int,
+        t_s: float,
+        dt_s: float,
+        r: Readings,
+        x_pred: Vector,
+        P_pred: Matrix,
+        use_depth: bool,
     ) -> tuple[Vector, Matrix, SmoothedEstimate | None, bool, bool] | None:
-        """Add X(k) with its factors and solve; None when GTSAM fails or returns non-finite."""
+        """Add X(k) with its factors and solve; None when GTSAM fails or returns non-finite.
+
+        With the scale, the keypoint is linearised where the EKF linearises it: at the
+        prediction (`x_pred`, `P_pred`) corrected by this frame's depth factor."""
+        if self._scaled:
+            return self._try_frame3(t_ns, t_s, dt_s, r, x_pred, P_pred, use_depth)
         if self._solver is None:
             assert self._x is not None and self._P is not None
             self._reseed(self._x, self._P)
@@ -383,9 +642,59 @@ class FixedLagSmoother:
             return None
         return x, P, smoothed, depth_var is not None, keypoint_var is not None
 
+    def _try_frame3(
+        self,
+        t_ns: int,
+        t_s: float,
+        dt_s: float,
+        r: Readings,
+        x_pred: Vector,
+        P_pred: Matrix,
+        use_depth: bool,
+    ) -> tuple[Vector, Matrix, SmoothedEstimate | None, bool, bool] | None:
+        """`_try_frame` on [p, v, s]."""
+        if self._solver is None:
+            assert self._x is not None and self._P is not None
+            self._reseed(self._x, self._P)
+        key_prev = X(self._key)
+        key = self._next_key()
+        graph = gtsam.NonlinearFactorGraph()
+        for factor in self._motion_factors(key_prev, key, dt_s):
+            graph.add(factor)
+        rows: list[Row] = []
+        x_lin, P_lin, teach = x_pred, P_pred, False
+        depth_var = None
+        if use_depth and r.depth_m is not None and r.depth_sigma_m is not None:
+            depth_var = self._depth_variance(r.depth_m, r.depth_sigma_m, x_pred)
+            teach = math.isfinite(depth_var) and teaches_scale(self.config.scale, r.depth_m)
+            if teach:
+                self._add_depth(graph, key, r, x_pred)  # the robust factor on p
+                row: Row = (_E0_3, depth_var)
+            elif math.isfinite(depth_var):
+                # Linearised once with its robust weight, as the robust factor would be.
+                row = self._add_orthogonal(graph, key, _E0_3, r.depth_m, depth_var, x_pred, P_pred)
+            if math.isfinite(depth_var):
+                rows.append(row)
+                # The depth acts as a linear reading: the keypoint's linearisation point.
+                y = r.depth_m - float(x_pred[0])  # the same for the orthogonal row
+                x_lin, P_lin = _scalar_update(x_pred, P_pred, row[0], y, depth_var)
+        keypoint_row = self._add_keypoint3(graph, key, r, x_lin, P_lin, teach)
+        if keypoint_row is not None:
+            rows.append(keypoint_row)
+        try:
+            x, P, smoothed = self._solve(graph, key, x_pred, t_s, t_ns, dt_s, [], rows)
+        except _GTSAM_ERRORS:
+            return None
+        return x, P, smoothed, depth_var is not None, keypoint_row is not None
+
     def _coast(self, t_ns: int, t_s: float, dt_s: float) -> Estimate:
         """The track is lost: closed-form prediction, no window."""
         assert self._x is not None and self._P is not None
+        if self._scaled:
+            self._drop_window()
+            self._x, self._P = self._predict(dt_s, self._x, self._P)
+            self._t_s, self._t_ns = t_s, t_ns
+            return self._estimate(t_ns, False, False, False, None)
         self._drop_window()
         F = self.transition(dt_s)
         self._x = F @ self._x
@@ -416,6 +725,15 @@ class FixedLagSmoother:
 
     def _motion_factors(self, key_prev: int, key: int, dt_s: float) -> list[gtsam.NonlinearFactor]:
         """The factors linking X(k-1) and X(k) (a method so that tests can break it)."""
+        if self._scaled:
+            cfg = self.config.scale
+            var_s = scale_variance(dt_s, cfg.random_walk_sigma_per_sqrt_s)
+            reset = None
+            if self._reset_scale:
+                var_s += cfg.initial_sigma * cfg.initial_sigma
+                reset = cfg.initial
+            accel = self.config.smoother.accel_sigma_mps2
+            return [motion_factor3(key_prev, key, dt_s, accel, var_s, self._travel_m, reset)]
         return [
             motion_factor(
                 key_prev, key, dt_s, self.config.smoother.accel_sigma_mps2, self._travel_m
@@ -436,15 +754,50 @@ class FixedLagSmoother:
             return None
         variance = r.depth_sigma_m * r.depth_sigma_m
         noise: gtsam.noiseModel.Base = gtsam.noiseModel.Diagonal.Precisions(
-            np.array([1.0 / variance, 0.0])
+            self._on_p(1.0 / variance)
         )
         if self._mestimator is not None:
             noise = gtsam.noiseModel.Robust.Create(self._mestimator, noise)
-            e = abs(r.depth_m - float(x_lin[0])) / r.depth_sigma_m
-            weight = float(self._mestimator.weight(e))  # type: ignore[attr-defined]
-            variance = variance / weight if weight > 0.0 else math.inf
-        graph.add(gtsam.PriorFactorVector(key, np.array([r.depth_m, 0.0]), noise))
+            variance = self._depth_variance(r.depth_m, r.depth_sigma_m, x_lin)
+        graph.add(gtsam.PriorFactorVector(key, self._on_p(r.depth_m), noise))
         return variance
+
+    def _depth_variance(self, depth_m: float, sigma_m: float, x_lin: Vector) -> float:
+        """sigma^2 / w: the variance a depth reading acts with, w = rho'(e) / e the robust
+        weight at the whitened residual e = |z - p| / sigma at `x_lin` (1 without a robust
+        loss; inf for a Tukey weight of 0)."""
+        variance = sigma_m * sigma_m
+        if self._mestimator is None:
+            return variance
+        e = abs(depth_m - float(x_lin[0])) / sigma_m
+        weight = float(self._mestimator.weight(e))  # type: ignore[attr-defined]
+        return variance / weight if weight > 0.0 else math.inf
+
+    def _add_orthogonal(
+        self,
+        graph: gtsam.NonlinearFactorGraph,
+        key: int,
+        h: Vector,
+        z: float,
+        R: float,
+        x_lin: Vector,
+        P_lin: Matrix,
+    ) -> Row:
+        """Add the linear reading z = h x + N(0, R) on a frame that does not teach the scale,
+        turned orthogonal to s: h' = h - c e_s, z' = z - c s_lin, c = (P h)_s / P_ss, so
+        that Cov(s, h' x) = 0 under `P_lin` and the reading moves neither s nor its variance
+        (the EKF's consider update leaves s as it is too; docs/scale-and-ego.md). Returns
+        (h', R) for the covariance recursion."""
+        c = float(P_lin[2] @ h) / float(P_lin[2, 2])
+        h2 = h.copy()
+        h2[2] -= c
+        sigma = math.sqrt(R)
+        z2 = (z - c * float(x_lin[2])) / sigma
+        jacobian = gtsam.JacobianFactor(key, (h2 / sigma)[None, :], np.array([z2]), _UNIT1)
+        origin = gtsam.Values()
+        origin.insert(key, _ZERO3)
+        graph.add(gtsam.LinearContainerFactor(jacobian, origin))
+        return h2, R
 
     def _add_keypoint(
         self, graph: gtsam.NonlinearFactorGraph, key: int, r: Readings
@@ -456,6 +809,58 @@ class FixedLagSmoother:
         noise = gtsam.noiseModel.Diagonal.Precisions(np.array([1.0 / variance, 0.0]))
         graph.add(gtsam.PriorFactorVector(key, np.array([r.keypoint_m, 0.0]), noise))
         return variance
+
+    def _add_keypoint3(
+        self,
+        graph: gtsam.NonlinearFactorGraph,
+        key: int,
+        r: Readings,
+        x_lin: Vector,
+        P_lin: Matrix,
+        teach: bool,
+    ) -> Row | None:
+        """The keypoint factor on [p, v, s]; its (h, R) for the recursion, None if unused.
+
+        A frame that teaches the scale (`teach`: a used depth within `teach_max_depth_m`)
+        gets `keypoint_factor` linearised at `x_lin` (the depth-corrected prediction). Any
+        other frame takes the scale as known: a prior on p alone, mean s kp and variance
+        (s sigma)^2 + (kp sigma_s)^2 at s, sigma_s of `x_lin`, `P_lin` (the graph analogue
+        of the EKF's consider update; docs/scale-and-ego.md). A keypoint that would leave s
+        at or below `_MIN_SCALE` is not used (`_keypoint_invalid`, counted by the caller).
+        """
+        if r.keypoint_m is None or r.keypoint_sigma_m is None:
+            return None
+        kp, sigma = r.keypoint_m, r.keypoint_sigma_m
+        s = float(x_lin[2])
+        if not s >= _MIN_SCALE:
+            self._keypoint_invalid = True
+            return None
+        if teach:
+            factor, row = keypoint_factor(key, kp, sigma, x_lin)
+            h, R = row
+            # The EKF's correction from the same point: s must stay positive.
+            x_after, P_after = _scalar_update(
+                x_lin, P_lin, h, kp - keypoint_model(float(x_lin[0]), s), R
+            )
+            if not (
+                _finite_state(x_after, P_after) and x_after[2] >= _MIN_SCALE and P_after[2, 2] > 0.0
+            ):
+                self._keypoint_invalid = True
+                return None
+            graph.add(factor)
+            return row
+        mean = s * kp
+        variance = (s * sigma) ** 2 + kp * kp * float(P_lin[2, 2])
+        if not (math.isfinite(mean) and math.isfinite(variance) and variance > 0.0):
+            self._keypoint_invalid = True
+            return None
+        return self._add_orthogonal(graph, key, _E0_3, mean, variance, x_lin, P_lin)
+
+    def _on_p(self, value: float) -> Vector:
+        """[value, 0] or, with the scale, [value, 0, 0]."""
+        if self._scaled:
+            return np.array([value, 0.0, 0.0])
+        return np.array([value, 0.0])
 
     # --- the solver -------------------------------------------------------------------------
 
@@ -492,11 +897,13 @@ class FixedLagSmoother:
         t_ns: int,
         dt_s: float | None,
         variances: list[float],
+        rows: list[Row] | None = None,
     ) -> tuple[Vector, Matrix, SmoothedEstimate | None]:
         """Update the solver with X(k) = `x_init` and `graph`; the online and smoothed answers.
 
         `dt_s` is the interval from the previous frame (None for a window's first frame) and
-        `variances` those of the readings on p_k, for the covariance recursion.
+        `variances` those of the readings on p_k, for the covariance recursion (with the
+        scale: `rows`, each reading's (h, R) on [p, v, s]).
         Raises a GTSAM RuntimeError (or ValueError for a non-finite result).
         """
         solver = self._solver
@@ -519,13 +926,16 @@ class FixedLagSmoother:
         if isinstance(solver, gtsam.IncrementalFixedLagSmoother):
             x = np.asarray(solver.calculateEstimateVector(key))
             P = np.asarray(solver.marginalCovariance(key))  # at the root: cheap
-            self._advance_covariances(P, dt_s, variances, popped)
+            if self._scaled:
+                self._advance_covariances3(P, dt_s, rows or [], popped)
+            else:
+                self._advance_covariances(P, dt_s, variances, popped)
             if report_smoothed:
                 xs = np.asarray(solver.calculateEstimateVector(oldest.key))
                 Ps = self._smoothed_P[0]
         else:
             # The batch smoother has no marginals of its own: invert the window's dense
-            # information matrix (2 x window size square, small), ordered oldest first.
+            # information matrix (d x window size square, small), ordered oldest first.
             estimate = solver.calculateEstimate()
             ordering = gtsam.Ordering()
             for frame in window:
@@ -534,12 +944,15 @@ class FixedLagSmoother:
             information, _ = solver.getFactors().linearize(estimate).hessian(ordering)
             covariance = np.asarray(np.linalg.inv(information), dtype=np.float64)
             x = np.asarray(estimate.atVector(key))
-            P = covariance[-2:, -2:]
+            d = 3 if self._scaled else 2
+            P = covariance[-d:, -d:]
             if report_smoothed:
                 xs = np.asarray(estimate.atVector(oldest.key))
-                Ps = covariance[:2, :2]
+                Ps = covariance[:d, :d]
         if not _finite_state(x, P):
             raise ValueError(f"the smoother returned a non-finite state {x} {P.ravel()}")
+        if self._scaled and not (x[2] >= _MIN_SCALE and P[2, 2] > 0.0 and np.isfinite(P).all()):
+            raise ValueError(f"the smoother returned a scale {x[2]} with variance {P[2, 2]}")
         smoothed = None
         if report_smoothed and _finite_state(xs, Ps):
             smoothed = SmoothedEstimate(
@@ -581,6 +994,38 @@ class FixedLagSmoother:
             P_pred = P_pred - np.outer(P_pred[:, 0], P_pred[0, :]) / S
         self._smoothed_P = np.concatenate((Ps[popped:], P_pred[None]))
         self._cross_P = np.concatenate((Cs[popped:], P_pred[None]))
+
+    def _advance_covariances3(
+        self, P_online: Matrix, dt_s: float | None, rows: list[Row], popped: int
+    ) -> None:
+        """`_advance_covariances` on [p, v, s], with this frame's F, Q (`_model3`: a new
+        target cuts the scale's link) and readings of any rows H: with G_j = C_j H^T
+        (Cov(x_j, H x_{k+1})) and S = H P^- H^T + R, P_{j|k} loses G_j S^-1 G_j^T and C_j
+        loses G_j S^-1 (P^- H^T)^T."""
+        if dt_s is None:
+            self._smoothed_P = P_online[None].copy()
+            self._cross_P = P_online[None].copy()
+            return
+        F, Q = self._model3(dt_s)
+        Ps, Cs = self._smoothed_P, self._cross_P @ F.T
+        P_pred = F @ Ps[-1] @ F.T + Q
+        finite = [(h, R) for h, R in rows if math.isfinite(R)]
+        if finite:
+            # All of the frame's readings at once (equal to one after the other): H (m x 3),
+            # S = H P^- H^T + diag(R), G_j = C_j H^T.
+            H = np.array([h for h, _ in finite])
+            PHt = P_pred @ H.T
+            S_inv = np.linalg.inv(H @ PHt + np.diag([R for _, R in finite]))
+            G = Cs @ H.T
+            GS = G @ S_inv
+            Ps = Ps - GS @ G.transpose(0, 2, 1)
+            Cs = Cs - GS @ PHt.T
+        # The newest frame's covariance is GTSAM's marginal, not the recursion's P^- update:
+        # carried from frame to frame, the recursion's rounding grows without bound here (the
+        # scale's variance is ~1e-6 of p's and the keypoint row couples them), so it only
+        # carries each frame over the window, from an exact start.
+        self._smoothed_P = np.concatenate((Ps[popped:], P_online[None]))
+        self._cross_P = np.concatenate((Cs[popped:], P_online[None]))
 
     # --- helpers ----------------------------------------------------------------------------
 

@@ -82,6 +82,12 @@ class VisionFrontEnd:
         vision = self._build(frame.intrinsics)
         result = vision.process(t_ns, frame.color, frame.depth_m)
         measurement: Measurement = result.report.measurement
+        ego = getattr(frame, "ego_velocity_mps", None)
+        if ego is not None:
+            # The bag's (or flight controller's) own velocity travels with the frame.
+            from dataclasses import replace
+
+            measurement = replace(measurement, ego_velocity_mps=ego)
         return measurement
 
 

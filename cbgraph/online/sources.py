@@ -54,8 +54,11 @@ def paced(
 class BagReplaySource:
     """A recorded run (ROS 2 or ROS 1 bag) replayed through `cbgraph.sources.bag.BagSource`.
 
-    Frames are `cbgraph.sources.bag.Frame` records; pairing and intrinsics are the bag
-    source's (its `stats` count unpaired frames).
+    Frames are `cbgraph.sources.bag.LazyFrame` records; pairing and intrinsics are the bag
+    source's (its `stats` count unpaired frames). They are decoded on first access, in the
+    loop's thread, so a frame the feed skips (the loop fell behind) is never decoded
+    (`stats.decoded` counts the ones that were); an undecodable frame then surfaces as the
+    loop's counted corrupt frame instead of ending the replay.
     """
 
     def __init__(
@@ -70,7 +73,7 @@ class BagReplaySource:
 
         if not speed > 0:
             raise ValueError(f"replay speed must be positive, got {speed}")
-        self.bag = BagSource(path, source_config)
+        self.bag = BagSource(path, source_config, lazy=True)
         self.clock = clock
         self.speed = speed
 

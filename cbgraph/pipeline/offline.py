@@ -143,7 +143,14 @@ def _fmt(value: float | None) -> str:
 class _Outputs:
     """The open writers of a run; `close` finishes every file even after an error."""
 
-    def __init__(self, outputs: RunOutputs, kinds: Sequence[str], *, bag_storage: str) -> None:
+    def __init__(
+        self,
+        outputs: RunOutputs,
+        kinds: Sequence[str],
+        *,
+        bag_storage: str,
+        with_ego: bool = False,
+    ) -> None:
         from cbgraph.io.csv_files import EstimateCsvWriter, MeasurementCsvWriter
         from cbgraph.sinks.bag_writer import EstimateBagWriter
 
@@ -151,7 +158,9 @@ class _Outputs:
         self.bags: dict[str, EstimateBagWriter] = {}
         self.estimates: dict[str, EstimateCsvWriter] = {}
         try:
-            self.measurements = MeasurementCsvWriter(self._open(outputs.measurements_csv))
+            self.measurements = MeasurementCsvWriter(
+                self._open(outputs.measurements_csv), with_ego=with_ego
+            )
             frames = self._open(outputs.frames_csv)
             self.frames = csv.writer(frames, lineterminator="\n")
             self.frames.writerow(_FRAME_COLUMNS)
@@ -262,7 +271,9 @@ def run_offline(
             )
         own = estimator_configs or {}
         estimators = {k: create(own.get(k, config.estimator), k) for k in kinds}
-        writers = _Outputs(outputs, kinds, bag_storage=bag_storage)
+        writers = _Outputs(
+            outputs, kinds, bag_storage=bag_storage, with_ego=source.ego is not None
+        )
         total = source.message_count(source.color_topic)
         if max_frames is not None:
             total = min(total, max_frames)
@@ -281,6 +292,9 @@ def run_offline(
                 fr = frontend.process(frame.t_ns, frame.color, frame.depth_m)
                 report = fr.report
                 m = report.measurement
+                if frame.ego_velocity_mps is not None:
+                    # The drone's own motion, from the bag's twist topic (Measurement is frozen).
+                    m = replace(m, ego_velocity_mps=frame.ego_velocity_mps)
                 gt = (
                     ground_truth.lookup(frame.t_ns).distance_m if ground_truth is not None else None
                 )
@@ -393,6 +407,10 @@ def _counts(
         "not_processed_max_frames": max(0, s.paired - processed) if max_frames is not None else 0,
         "topics": source.topics,
     }
+    if s.registered:
+        out["depth_registered"] = s.registered
+    if source.ego is not None:
+        out["ego"] = source.ego.stats.as_dict()
     if counters is not None:
         out.update(
             without_person=counters.no_person,

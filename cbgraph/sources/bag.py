@@ -3,12 +3,21 @@ AnyReader.
 
 Colour and aligned depth are paired by header stamp within `pair_tolerance_s`; frames
 that find no partner are counted (`SourceStats`), never dropped silently. Intrinsics come
-from the colour camera_info topic.
+from the colour camera_info topic. A librealsense recording (RealSense Viewer) holds depth
+unaligned: it is registered to colour from its depth intrinsics and extrinsics
+(`cbgraph.sources.registration`). With `ego_topic` configured, each frame carries the
+drone's own velocity (`cbgraph.sources.ego`).
+
+Decoding: by default every frame is decoded as it is paired (`Frame`). With `lazy=True`
+(the online replay, which skips frames when the loop falls behind) frames come as
+`LazyFrame`s holding the undecoded messages; colour and depth are decoded, registered and
+checked on the first access of either, once, so a frame never taken costs no decoding.
 """
 
 from __future__ import annotations
 
 import bisect
+import threading
 from collections import deque
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass
@@ -22,15 +31,26 @@ from cbgraph.camera import CameraIntrinsics
 from cbgraph.errors import InputError
 from cbgraph.sources.camera_info import intrinsics_from_camera_info, stamp_ns
 from cbgraph.sources.config import SourceConfig
+from cbgraph.sources.ego import TWIST_TYPES, EgoVelocity
 from cbgraph.sources.errors import BagError, TopicError
 from cbgraph.sources.images import decode_color, decode_depth_m
+from cbgraph.sources.registration import (
+    Registration,
+    librealsense_registration,
+    stream_prefix,
+)
 
-__all__ = ["BagSource", "Frame", "SourceStats", "open_reader", "resolve_topic"]
+__all__ = ["BagSource", "Frame", "LazyFrame", "SourceStats", "open_reader", "resolve_topic"]
 
 IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
 CAMERA_INFO_TYPE = "sensor_msgs/msg/CameraInfo"
-# The RealSense Viewer records the depth unit (metres per 16-bit step) as an option topic.
-DEPTH_UNITS_TOPIC = "/device_0/sensor_0/option/Depth Units/value"
+# The RealSense Viewer records the depth unit (metres per 16-bit step) as an option topic of
+# the depth sensor; librealsense spells the option with a space in older versions and with an
+# underscore in newer ones.
+DEPTH_UNITS_TOPICS = (
+    "/device_0/sensor_0/option/Depth_Units/value",
+    "/device_0/sensor_0/option/Depth Units/value",
+)
 # Colour frames waiting for a depth partner before the oldest is resolved regardless.
 _MAX_PENDING = 64
 
@@ -44,6 +64,8 @@ class Frame:
     depth_m: HxW float32, metres, aligned to `color`; 0 = invalid.
     intrinsics: of the colour image (and so of the aligned depth).
     depth_t_ns: the depth header stamp, nanoseconds.
+    ego_velocity_mps: the drone's own velocity along the camera axis, m/s, positive away
+        from the person (`SourceConfig.ego_topic`); None when not configured or too old.
     """
 
     t_ns: int
@@ -51,6 +73,78 @@ class Frame:
     depth_m: NDArray[np.float32]
     intrinsics: CameraIntrinsics
     depth_t_ns: int
+    ego_velocity_mps: float | None = None
+
+
+class LazyFrame:
+    """A paired frame whose colour and depth are decoded on first access, once (thread-safe).
+
+    Same attributes as `Frame`. `decoded` says whether decoding has happened; a decoding
+    error (an `InputError`) is raised on every access, decoded once.
+    """
+
+    __slots__ = (
+        "_decode",
+        "_error",
+        "_frame",
+        "_lock",
+        "depth_t_ns",
+        "ego_velocity_mps",
+        "intrinsics",
+        "t_ns",
+    )
+
+    def __init__(
+        self,
+        t_ns: int,
+        depth_t_ns: int,
+        intrinsics: CameraIntrinsics,
+        ego_velocity_mps: float | None,
+        decode: Any,
+    ) -> None:
+        self.t_ns = t_ns
+        self.depth_t_ns = depth_t_ns
+        self.intrinsics = intrinsics
+        self.ego_velocity_mps = ego_velocity_mps
+        self._decode = decode
+        self._frame: Frame | None = None
+        self._error: InputError | None = None
+        self._lock = threading.Lock()
+
+    @property
+    def decoded(self) -> bool:
+        return self._frame is not None or self._error is not None
+
+    def frame(self) -> Frame:
+        """The decoded `Frame` (decoding it now if not yet done)."""
+        with self._lock:
+            if self._frame is None and self._error is None:
+                try:
+                    color, depth_m = self._decode()
+                except InputError as exc:
+                    self._error = exc
+                else:
+                    self._frame = Frame(
+                        self.t_ns,
+                        color,
+                        depth_m,
+                        self.intrinsics,
+                        self.depth_t_ns,
+                        self.ego_velocity_mps,
+                    )
+                self._decode = None  # the undecoded messages are no longer needed
+            if self._error is not None:
+                raise self._error
+            assert self._frame is not None
+            return self._frame
+
+    @property
+    def color(self) -> NDArray[np.uint8]:
+        return self.frame().color
+
+    @property
+    def depth_m(self) -> NDArray[np.float32]:
+        return self.frame().depth_m
 
 
 @dataclass
@@ -64,6 +158,8 @@ class SourceStats:
     unpaired_depth: int = 0
     out_of_order_color: int = 0
     out_of_order_depth: int = 0
+    decoded: int = 0  # frames whose images were decoded (all paired ones unless lazy)
+    registered: int = 0  # of those, depth registered to colour (librealsense recordings)
 
     def as_dict(self) -> dict[str, int]:
         return asdict(self)
@@ -127,14 +223,21 @@ class _Pending:
 class BagSource:
     """Paired frames from one bag, in colour-stamp order.
 
-    Use as a context manager; iterate for `Frame`s; `stats` counts what happened to every
-    image message; `topics` names the topics used.
+    Use as a context manager; iterate for `Frame`s (`LazyFrame`s with `lazy=True`);
+    `stats` counts what happened to every image message (and `ego.stats` to the twists);
+    `topics` names the topics used; `registration` is set for a librealsense recording.
     """
 
-    def __init__(self, path: Path | str, config: SourceConfig | None = None) -> None:
+    def __init__(
+        self, path: Path | str, config: SourceConfig | None = None, *, lazy: bool = False
+    ) -> None:
         self.path = Path(path)
         self.config = config or SourceConfig()
+        self.lazy = lazy
         self.stats = SourceStats()
+        self.ego: EgoVelocity | None = None
+        self.ego_topic: str | None = None
+        self.registration: Registration | None = None
         self._reader = open_reader(self.path)
         try:
             cfg = self.config
@@ -151,8 +254,26 @@ class BagSource:
                 "camera_info",
                 self.path,
             )
+            if cfg.ego_topic is not None:
+                self.ego_topic = resolve_topic(
+                    self._reader,
+                    (cfg.ego_topic,),
+                    TWIST_TYPES,
+                    "ego velocity (geometry_msgs/TwistStamped)",
+                    self.path,
+                )
             self.depth_scale_m = self._depth_scale_m()
             self._info_stamps, self._infos = self._read_camera_infos()
+            self.registration = librealsense_registration(
+                self._reader, self.color_topic, self.depth_topic, self._messages, self.path
+            )
+            if self.ego_topic is not None:
+                self.ego = EgoVelocity(
+                    (msg for _, msg in self._messages((self.ego_topic,))),
+                    cfg.ego_axis,
+                    cfg.ego_sign,
+                    cfg.ego_max_age_s,
+                )
         except BaseException:
             self.close()
             raise
@@ -164,11 +285,16 @@ class BagSource:
 
     @property
     def topics(self) -> dict[str, str]:
-        return {
+        out = {
             "color": self.color_topic,
             "depth": self.depth_topic,
             "camera_info": self.camera_info_topic,
         }
+        if self.ego_topic is not None:
+            out["ego"] = self.ego_topic
+        if self.registration is not None:
+            out["registration"] = ", ".join(self.registration.source)
+        return out
 
     def message_count(self, topic: str) -> int:
         return int(self._reader.topics[topic].msgcount)
@@ -198,11 +324,17 @@ class BagSource:
             ) from exc
 
     def _depth_scale_m(self) -> float:
-        if DEPTH_UNITS_TOPIC in self._reader.topics:
-            for _, msg in self._messages((DEPTH_UNITS_TOPIC,)):
-                value = float(msg.data)
-                if value > 0:
-                    return value
+        candidates = list(DEPTH_UNITS_TOPICS)
+        prefix = stream_prefix(self.depth_topic)
+        if prefix is not None:  # the option topics of the depth stream's own sensor
+            sensor = prefix.rsplit("/", 1)[0]
+            candidates[:0] = [f"{sensor}/option/{n}/value" for n in ("Depth_Units", "Depth Units")]
+        for topic in candidates:
+            if topic in self._reader.topics:
+                for _, msg in self._messages((topic,)):
+                    value = float(msg.data)
+                    if value > 0:
+                        return value
         return self.config.depth_scale_m
 
     def _read_camera_infos(self) -> tuple[list[int], list[CameraIntrinsics]]:
@@ -224,7 +356,7 @@ class BagSource:
         i = bisect.bisect_right(self._info_stamps, t_ns) - 1
         return self._infos[max(i, 0)]
 
-    def __iter__(self) -> Iterator[Frame]:
+    def __iter__(self) -> Iterator[Any]:
         tolerance_ns = round(self.config.pair_tolerance_s * 1e9)
         colors: deque[_Pending] = deque()
         depths: deque[_Pending] = deque()
@@ -257,7 +389,7 @@ class BagSource:
         newest_depth_ns: int,
         *,
         final: bool,
-    ) -> Iterator[Frame]:
+    ) -> Iterator[Any]:
         """Pair the oldest colour frames whose partner can no longer improve."""
         while colors:
             color = colors[0]
@@ -290,12 +422,28 @@ class BagSource:
             self.stats.paired += 1
             yield self._frame(color, best)
 
-    def _frame(self, color: _Pending, depth: _Pending) -> Frame:
-        image = decode_color(color.msg)
-        depth_m = decode_depth_m(depth.msg, self.depth_scale_m)
-        depth_m[depth_m > self.config.max_depth_m] = 0.0
+    def _frame(self, color: _Pending, depth: _Pending) -> Frame | LazyFrame:
         intrinsics = self.intrinsics_at(color.t_ns)
+        ego = self.ego.at(color.t_ns) if self.ego is not None else None
+        color_msg, depth_msg = color.msg, depth.msg
+
+        def decode() -> tuple[NDArray[np.uint8], NDArray[np.float32]]:
+            return self._decode(color_msg, depth_msg, intrinsics)
+
+        lazy = LazyFrame(color.t_ns, depth.t_ns, intrinsics, ego, decode)
+        return lazy if self.lazy else lazy.frame()
+
+    def _decode(
+        self, color_msg: Any, depth_msg: Any, intrinsics: CameraIntrinsics
+    ) -> tuple[NDArray[np.uint8], NDArray[np.float32]]:
+        """Colour (BGR) and depth aligned to it (metres), checked against the intrinsics."""
+        image = decode_color(color_msg)
+        depth_m = decode_depth_m(depth_msg, self.depth_scale_m)
+        depth_m[depth_m > self.config.max_depth_m] = 0.0
+        self.stats.decoded += 1
         h, w = image.shape[:2]
+        if self.registration is not None:
+            depth_m = self._register(depth_m, intrinsics, (h, w))
         if depth_m.shape != (h, w):
             raise InputError(
                 f"{self.path}: colour ({self.color_topic}) is {w}x{h} but depth "
@@ -308,4 +456,28 @@ class BagSource:
                 f"{self.path}: camera_info ({self.camera_info_topic}) is for "
                 f"{intrinsics.width_px}x{intrinsics.height_px} images but colour is {w}x{h}"
             )
-        return Frame(color.t_ns, image, depth_m, intrinsics, depth.t_ns)
+        return image, depth_m
+
+    def _register(
+        self, depth_m: NDArray[np.float32], color: CameraIntrinsics, shape: tuple[int, int]
+    ) -> NDArray[np.float32]:
+        from cbgraph.frontend.measurement import register_depth_to_color
+
+        reg = self.registration
+        assert reg is not None
+        d = reg.depth_intrinsics
+        if depth_m.shape != (d.height_px, d.width_px):
+            raise InputError(
+                f"{self.path}: depth ({self.depth_topic}) is {depth_m.shape[1]}x"
+                f"{depth_m.shape[0]} but its camera_info ({reg.source[0]}) is for "
+                f"{d.width_px}x{d.height_px} images"
+            )
+        registered = register_depth_to_color(
+            depth_m, _k_matrix(d), _k_matrix(color), reg.color_T_depth, shape
+        )
+        self.stats.registered += 1
+        return registered.astype(np.float32)
+
+
+def _k_matrix(i: CameraIntrinsics) -> NDArray[np.float64]:
+    return np.array([[i.fx_px, 0.0, i.cx_px], [0.0, i.fy_px, i.cy_px], [0.0, 0.0, 1.0]])

@@ -3,8 +3,10 @@ ground truth, and how frames are paired (`source:` section of the YAML config)."
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 __all__ = ["GroundTruthConfig", "SourceConfig"]
 
@@ -67,6 +69,15 @@ class SourceConfig:
     depth_scale_m: metres per unit of a 16-bit depth image (RealSense: 0.001).
     max_depth_m: depth readings above this are set invalid (0), metres.
     ground_truth: see `GroundTruthConfig`.
+    ego_topic: a `geometry_msgs/TwistStamped` topic with the drone's own velocity, or None
+        (no ego input). Each frame takes the newest twist stamped at or before it.
+    ego_axis / ego_sign: `ego_velocity_mps = ego_sign * twist.linear.<ego_axis>`. Positive
+        ego velocity moves the camera away from the person along its optical axis. A
+        forward-looking camera on a body frame with x forward (ROS base_link, FLU): flying
+        forward (+vx) closes on the person, so the default is axis x, sign -1. A twist in
+        the camera's optical frame (z forward): axis z, sign -1.
+    ego_max_age_s: a twist older than this at the frame stamp is not used (the frame gets
+        no ego velocity; counted).
     """
 
     color_topics: tuple[str, ...] = DEFAULT_COLOR_TOPICS
@@ -76,6 +87,10 @@ class SourceConfig:
     depth_scale_m: float = 0.001
     max_depth_m: float = 20.0
     ground_truth: GroundTruthConfig = field(default_factory=GroundTruthConfig)
+    ego_topic: str | None = None
+    ego_axis: Literal["x", "y", "z"] = "x"
+    ego_sign: float = -1.0
+    ego_max_age_s: float = 0.1
 
     def __post_init__(self) -> None:
         for name in ("color_topics", "depth_topics", "camera_info_topics"):
@@ -85,3 +100,11 @@ class SourceConfig:
             raise ValueError(f"pair_tolerance_s must be positive, got {self.pair_tolerance_s}")
         if not self.depth_scale_m > 0.0:
             raise ValueError(f"depth_scale_m must be positive, got {self.depth_scale_m}")
+        if self.ego_topic is not None and not self.ego_topic:
+            raise ValueError("ego_topic must name a topic or be null")
+        if self.ego_axis not in ("x", "y", "z"):
+            raise ValueError(f"ego_axis must be x, y or z, got {self.ego_axis!r}")
+        if not (math.isfinite(self.ego_sign) and self.ego_sign != 0.0):
+            raise ValueError(f"ego_sign must be a finite non-zero factor, got {self.ego_sign}")
+        if not self.ego_max_age_s > 0.0:
+            raise ValueError(f"ego_max_age_s must be positive, got {self.ego_max_age_s}")

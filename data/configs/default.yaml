@@ -21,7 +21,8 @@ estimator:
     min_agree: 2                   # of them (and more than half) must agree with this one
     history_s: 2.0                 # older readings are forgotten
     max_rate_mps: 3.0              # relative speed allowed between two depth readings
-    hold_s: 2.0                    # no depth this frame: the newest consistent one judges
+    hold_s: 0.5                    # no depth this frame: the newest consistent one judges
+    release_k_sigma: 1.5           # after a drop, drop again beyond this (hysteresis)
   depth_noise:
     kind: d435i
     subpixel_px: 0.08
@@ -155,6 +156,13 @@ source:
   pair_tolerance_s: 0.02   # colour and depth further apart than this are not paired (counted)
   depth_scale_m: 0.001     # metres per 16-bit depth unit (the Viewer's Depth Units topic wins)
   max_depth_m: 20.0
+  # The drone's own velocity (geometry_msgs/TwistStamped; null: none). ego_velocity_mps =
+  # ego_sign * twist.linear.<ego_axis>, positive moving the camera away from the person:
+  # body frame x forward with a forward camera -> x, -1 (e.g. /mavros/local_position/velocity_body).
+  ego_topic: null
+  ego_axis: x
+  ego_sign: -1.0
+  ego_max_age_s: 0.1       # an older twist is not used (the frame gets none; counted)
   ground_truth:
     camera_pose_topic: /vrpn_client_node/camera/pose   # geometry_msgs/PoseStamped
     body_pose_topic: /vrpn_client_node/body/pose

@@ -120,3 +120,31 @@ def test_build_tuple_and_optional() -> None:
     assert built.path == Path("~/x.pt").expanduser()
     with pytest.raises(ConfigError, match=r"f\.yaml: s\.band: expected 2 items, got 3"):
         build(Section, {"band": [1, 2, 3]}, source="f.yaml", key="s")
+
+
+def test_reference_is_current() -> None:
+    """docs/config.md is generated from the dataclasses; regenerate it when a key changes:
+    `python -m cbgraph.config.reference > docs/config.md`."""
+    from cbgraph.config.reference import reference_markdown
+    from cbgraph.paths import REPO_ROOT
+
+    committed = (REPO_ROOT / "docs" / "config.md").read_text(encoding="utf-8")
+    assert committed == reference_markdown(), "docs/config.md is stale: regenerate it"
+
+
+def test_reference_lists_every_key_of_the_shipped_configs() -> None:
+    from cbgraph.config.loader import read_yaml
+    from cbgraph.config.reference import reference_markdown
+
+    text = reference_markdown()
+
+    def keys(data: dict, prefix: str = "") -> list[str]:
+        out = []
+        for k, v in data.items():
+            key = f"{prefix}.{k}" if prefix else k
+            out += keys(v, key) if isinstance(v, dict) else [key]
+        return out
+
+    for name in ("default", "paper", "jetson"):
+        for key in keys(read_yaml(CONFIG_DIR / f"{name}.yaml")):
+            assert f"`{key}`" in text, f"{name}.yaml key {key} missing from the reference"

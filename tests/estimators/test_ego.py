@@ -159,7 +159,16 @@ def test_smoother_reports_the_distance_rate_online_and_smoothed() -> None:
     assert state is not None and state[0][1] == pytest.approx(0.0, abs=1e-6)
 
 
-def test_smoother_rejects_the_scale_switch() -> None:
-    config = dataclasses.replace(ego_config("smoother"), scale=ScaleConfig(enabled=True))
-    with pytest.raises(ValueError, match=r"^scale.enabled is not supported by the smoother yet"):
-        create(config)
+@pytest.mark.parametrize("kind", EGO_KINDS)
+def test_with_the_scale_a_still_persons_prediction_moves_by_the_drones_travel(kind: str) -> None:
+    # The scale's third state / third row of the motion factor leaves the known input alone.
+    config = dataclasses.replace(
+        ego_config(kind),
+        ekf=EkfConfig(variant="keypoint_measurement"),
+        scale=ScaleConfig(enabled=True),
+    )
+    est = create(config)
+    est.update(Measurement(t_ns=0, depth_m=5.0, ego_velocity_mps=1.2))
+    predicted = est.update(Measurement(t_ns=500 * MS, ego_velocity_mps=1.2))
+    assert predicted.distance_m == pytest.approx(5.0 + 0.5 * 1.2, abs=1e-12)
+    assert predicted.rate_mps == pytest.approx(1.2, abs=1e-12)

@@ -8,6 +8,7 @@ accel_sigma 1 m/s^2 (q = 1), initial rate sigma 1 m/s, lag 1 s.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 import re
@@ -19,7 +20,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
-from estimators.config import EstimatorConfig, GateConfig, KeypointNoiseConfig, SmootherConfig
+from estimators.config import (
+    EstimatorConfig,
+    GateConfig,
+    KeypointNoiseConfig,
+    ScaleConfig,
+    SmootherConfig,
+)
 from estimators.errors import StampError
 from estimators.records import Estimate, Measurement
 from estimators.smoother import FixedLagSmoother, motion_factor, whitened_motion
@@ -562,13 +569,14 @@ def test_bad_config_is_rejected(options: dict[str, object], message: str) -> Non
 # --- property: any stream of plausible and implausible readings ---------------------------
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=50, deadline=None)
 @given(
     frames=st.lists(
         st.tuples(
             st.integers(1_000_000, 3_000_000_000),
             st.one_of(st.none(), st.floats(0.2, 50.0), st.just(math.nan)),
             st.one_of(st.none(), st.floats(0.2, 50.0)),
+            st.sampled_from([None, 1, 2]),
         ),
         min_size=1,
         max_size=50,
@@ -576,20 +584,34 @@ def test_bad_config_is_rejected(options: dict[str, object], message: str) -> Non
     robust=st.sampled_from(["huber", "cauchy", "tukey", "none"]),
     gate=st.sampled_from(["paper", "chi2", "none"]),
     backend=st.sampled_from(["incremental", "batch"]),
+    scale=st.booleans(),
 )
 def test_any_stream_gives_finite_estimates_without_recoveries(
-    frames: list[tuple[int, float | None, float | None]], robust: str, gate: str, backend: str
+    frames: list[tuple[int, float | None, float | None, int | None]],
+    robust: str,
+    gate: str,
+    backend: str,
+    scale: bool,
 ) -> None:
-    smoother = make_smoother(gate=gate, robust=robust, backend=backend, lag_s=0.3)
+    config = make_smoother(gate=gate, robust=robust, backend=backend, lag_s=0.3).config
+    # With `scale.enabled`: keys [p, v, s] and resets on the changing track ids.
+    config = dataclasses.replace(config, scale=ScaleConfig(enabled=scale))
+    smoother = FixedLagSmoother(config)
     t_ns = 0
-    for interval_ns, depth_m, keypoint_m in frames:
+    for interval_ns, depth_m, keypoint_m, track_id in frames:
         t_ns += interval_ns
-        est = smoother.update(Measurement(t_ns=t_ns, depth_m=depth_m, keypoint_m=keypoint_m))
+        est = smoother.update(
+            Measurement(t_ns=t_ns, depth_m=depth_m, keypoint_m=keypoint_m, track_id=track_id)
+        )
         if est.initialized:
             assert math.isfinite(est.distance_m) and math.isfinite(est.rate_mps)
             assert 0.0 < est.variance_m2 < math.inf
             if est.smoothed is not None:
                 assert math.isfinite(est.smoothed.distance_m) and est.smoothed.variance_m2 > 0
+            if scale:
+                value = smoother.scale_estimate
+                assert value is not None
+                assert value[0] > 0.0 and math.isfinite(value[0]) and 0.0 < value[1] < math.inf
     assert smoother.stats.solver_recoveries == 0
 
 

@@ -1,0 +1,104 @@
+"""The reference of every config key, generated from the dataclasses themselves.
+
+`python -m cbgraph.config.reference > docs/config.md` rewrites it; a test checks that the
+committed file is current, so the reference cannot drift from the code.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import typing
+from collections.abc import Iterator
+from typing import Any
+
+__all__ = ["reference_markdown"]
+
+
+def _type_name(hint: Any) -> str:
+    origin = typing.get_origin(hint)
+    args = typing.get_args(hint)
+    if origin is typing.Literal:
+        return " \\| ".join(repr(a) for a in args)
+    if origin is not None and args:
+        inner = ", ".join(_type_name(a) for a in args if a is not Ellipsis)
+        if str(origin).endswith("UnionType'>") or origin is typing.Union:
+            return " or ".join(_type_name(a) for a in args)
+        name = getattr(origin, "__name__", str(origin))
+        return f"{name}[{inner}{', ...' if Ellipsis in args else ''}]"
+    if hint is type(None):
+        return "null"
+    return getattr(hint, "__name__", str(hint))
+
+
+def _default(f: dataclasses.Field[Any]) -> Any:
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    if f.default_factory is not dataclasses.MISSING:
+        return f.default_factory()
+    return dataclasses.MISSING
+
+
+def _format(value: Any) -> str:
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f"`{value}`" if value else '`""`'
+    if isinstance(value, tuple):
+        return "[" + ", ".join(_format(v) for v in value) + "]"
+    return f"`{value}`"
+
+
+def _sections(cls: type, prefix: str) -> Iterator[tuple[str, type, list[tuple[str, str, str]]]]:
+    hints = typing.get_type_hints(cls)
+    rows: list[tuple[str, str, str]] = []
+    nested: list[tuple[str, type]] = []
+    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+        if f.name == "source_file":
+            continue
+        hint = hints[f.name]
+        key = f"{prefix}.{f.name}" if prefix else f.name
+        if dataclasses.is_dataclass(hint):
+            nested.append((key, hint))  # type: ignore[arg-type]
+        else:
+            rows.append((key, _type_name(hint), _format(_default(f))))
+    if prefix:
+        yield prefix, cls, rows
+    for key, sub in nested:
+        yield from _sections(sub, key)
+
+
+def reference_markdown() -> str:
+    """The Markdown reference of every key of `cbgraph.config.Config`."""
+    from cbgraph.config import Config
+
+    out = [
+        "# Configuration reference",
+        "",
+        "Every key of the YAML config, its type and its default, generated from the frozen",
+        "dataclasses that hold it (`python -m cbgraph.config.reference > docs/config.md`).",
+        "A file gives only what differs from the defaults; an unknown key, a wrong type or a",
+        "value out of its choices fails at load with the file and the key named.",
+        "Shipped files: `data/configs/default.yaml` (the smoother), `paper.yaml` (the paper's",
+        "EKF and gate), `jetson.yaml` (TensorRT on the Jetson).",
+        "",
+    ]
+    for key, cls, rows in _sections(Config, ""):
+        out.append(f"## `{key}`")
+        out.append("")
+        doc = inspect.cleandoc(cls.__doc__ or "")
+        if doc and not doc.startswith(cls.__name__ + "("):
+            out.append(doc)
+            out.append("")
+        if rows:
+            out.append("| key | type | default |")
+            out.append("|---|---|---|")
+            out += [f"| `{k}` | {t} | {d} |" for k, t, d in rows]
+            out.append("")
+    return "\n".join(out)
+
+
+if __name__ == "__main__":
+    print(reference_markdown(), end="")

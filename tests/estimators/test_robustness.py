@@ -1,0 +1,411 @@
+"""Beyond the paper: the keypoint cross-check (`MeasurementGuard.readings`) and the gate's
+lock-out recovery (`LockoutRecovery`). Hand-worked decisions, properties that hold for any
+input, and both estimators on a lock-out stream (a person lying down: the keypoint reads 3x
+too far while the depth is right)."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from estimators.base import EstimatorStats, MeasurementGuard, Readings
+from estimators.config import (
+    DepthNoiseConfig,
+    EkfConfig,
+    EstimatorConfig,
+    GateConfig,
+    KeypointCheckConfig,
+    KeypointNoiseConfig,
+)
+from estimators.gates import ChiSquareGate, LockoutRecovery, PaperDerivativeGate, make_gate
+from estimators.records import Measurement
+from estimators.registry import REGISTRY, create
+
+TENTH_S_NS = 100_000_000
+SIGMA_D = math.sqrt(0.018)  # the paper's depth noise, m
+SIGMA_KP = 0.2  # constant keypoint noise, m
+
+
+# --- configuration ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"k_sigma": 0.0}, "keypoint_check.k_sigma must be a positive number, got 0.0"),
+        ({"history_s": math.nan}, "keypoint_check.history_s must be a positive number, got nan"),
+        ({"max_rate_mps": -1.0}, "keypoint_check.max_rate_mps must be a number >= 0, got -1.0"),
+        ({"hold_s": -0.5}, "keypoint_check.hold_s must be a number >= 0, got -0.5"),
+        (
+            {"release_k_sigma": 3.5},
+            "keypoint_check.release_k_sigma must be in (0, k_sigma (3.0)], got 3.5",
+        ),
+        ({"history": 0}, "keypoint_check.history must be an integer >= 1, got 0"),
+        (
+            {"history": 3, "min_agree": 4},
+            "keypoint_check.min_agree must be an integer in 1..history (3), got 4",
+        ),
+    ],
+)
+def test_keypoint_check_config_rejects_bad_values(kwargs: dict, message: str) -> None:
+    with pytest.raises(ValueError, match=re.escape(message)):
+        KeypointCheckConfig(**kwargs)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"recover_after": 2}, "gate.recover_after must be an integer >= 3, got 2"),
+        ({"recover_tolerance_sigma": 0.0}, "gate.recover_tolerance_sigma must be a positive number, got 0.0"),
+    ],
+)
+def test_gate_config_rejects_bad_recovery_values(kwargs: dict, message: str) -> None:
+    with pytest.raises(ValueError, match=re.escape(message)):
+        GateConfig(**kwargs)
+
+
+def test_both_are_off_by_default_and_on_in_the_shipped_default_config() -> None:
+    config = EstimatorConfig()
+    assert not config.keypoint_check.enabled and not config.gate.recover
+    from cbgraph.config import load_config
+    from cbgraph.paths import config_path
+
+    default = load_config(config_path("default")).estimator
+    assert default.keypoint_check.enabled and default.gate.recover
+    paper = load_config(config_path("paper")).estimator
+    assert not paper.keypoint_check.enabled and not paper.gate.recover
+
+
+def test_make_gate_wraps_only_chi2() -> None:
+    gate = make_gate(GateConfig(kind="chi2", recover=True, recover_after=5))
+    assert isinstance(gate, LockoutRecovery) and isinstance(gate.inner, ChiSquareGate)
+    assert gate.after == 5 and gate.tolerance_sigma == 3.0
+    # The paper's Algorithm 2 stays exactly as published, whatever `recover` says.
+    assert isinstance(make_gate(GateConfig(kind="paper", recover=True)), PaperDerivativeGate)
+    assert isinstance(make_gate(GateConfig(kind="chi2")), ChiSquareGate)
+
+
+# --- the keypoint cross-check ----------------------------------------------------------------
+
+
+def guard_config(
+    enabled: bool = True, hold_s: float = 0.5, release_k_sigma: float = 3.0
+) -> EstimatorConfig:
+    """The check with the paper's constant depth noise and a constant keypoint sigma; no
+    hysteresis unless `release_k_sigma` < 3."""
+    return EstimatorConfig(
+        depth_noise=DepthNoiseConfig(kind="paper"),  # sigma_d = sqrt(0.018) = 0.13416 m
+        keypoint_noise=KeypointNoiseConfig(kind="constant", sigma_m=SIGMA_KP),
+        keypoint_check=KeypointCheckConfig(
+            enabled=enabled, k_sigma=3.0, history=6, min_agree=2, history_s=2.0,
+            max_rate_mps=3.0, hold_s=hold_s, release_k_sigma=release_k_sigma,
+        ),
+    )
+
+
+def frame(k: int, keypoint_m: float | None, depth_m: float | None) -> Measurement:
+    return Measurement(t_ns=k * TENTH_S_NS, keypoint_m=keypoint_m, depth_m=depth_m)
+
+
+def test_keypoint_check_hand_worked() -> None:
+    stats = EstimatorStats()
+    guard = MeasurementGuard(guard_config(), stats)
+    # Keypoint against depth: drop when |kp - d| > 3 sqrt(0.2^2 + 0.018) = 3 * 0.24083 =
+    # 0.72250 m. Depth against its history (0.1 s apart): agree when |d - d_j| <=
+    # 3 sqrt(2 * 0.018) + 3 m/s * age = 0.56921 + 3 * age m; consistent with >= 2 agreeing
+    # and more than half.
+    kept_both = [
+        # (keypoint, depth): the first two frames have fewer than 2 depth readings behind them.
+        (5.0, 5.0),
+        (6.0, 5.0),
+    ]
+    for k, (kp, d) in enumerate(kept_both):
+        assert guard.readings(frame(k, kp, d)) == Readings(kp, SIGMA_KP, d, SIGMA_D)
+    # Frame 2: depth 5.0 agrees with 5.0 and 5.0 behind it: consistent; |6.0 - 5.0| = 1.0 >
+    # 0.7225: the keypoint is dropped, the depth kept.
+    assert guard.readings(frame(2, 6.0, 5.0)) == Readings(None, None, 5.0, SIGMA_D)
+    assert stats.keypoint_rejected == 1
+    # Frame 3: |5.7 - 5.0| = 0.7 <= 0.7225: kept.
+    assert guard.readings(frame(3, 5.7, 5.0)) == Readings(5.7, SIGMA_KP, 5.0, SIGMA_D)
+    # Frame 4: a reflection spike, depth 8.0: the nearest history reading allows
+    # 0.56921 + 0.3 = 0.869 m, |8 - 5| = 3: nothing agrees, the depth is not trusted, and a
+    # good keypoint survives it; both go on to the estimator and its gate.
+    assert guard.readings(frame(4, 5.0, 8.0)) == Readings(5.0, SIGMA_KP, 8.0, SIGMA_D)
+    assert stats.keypoint_rejected == 1
+    # Frames 5-7 have no depth: the newest consistent depth (frame 3, 5.0 m) judges, with the
+    # tolerance widened by 3 m/s times its age.
+    # Frame 5, age 0.2 s: tolerance 0.7225 + 0.6 = 1.3225; |6.3 - 5.0| = 1.3: kept.
+    assert guard.readings(frame(5, 6.3, None)) == Readings(6.3, SIGMA_KP, None, None)
+    # Frame 6, age 0.3 s: 0.7225 + 0.9 = 1.6225; |9.0 - 5.0| = 4.0: dropped.
+    assert guard.readings(frame(6, 9.0, None)) == Readings(None, None, None, None)
+    assert stats.keypoint_rejected == 2
+    # Frame 9, age 0.6 s > hold_s 0.5 s: no judge, kept.
+    assert guard.readings(frame(9, 9.0, None)) == Readings(9.0, SIGMA_KP, None, None)
+    assert stats.keypoint_rejected == 2
+
+
+def test_hysteresis_keeps_dropping_a_keypoint_near_the_threshold() -> None:
+    stats = EstimatorStats()
+    guard = MeasurementGuard(guard_config(release_k_sigma=1.5), stats)
+    for k in range(2):
+        guard.readings(frame(k, 5.0, 5.0))
+    # Thresholds: 3 x 0.24083 = 0.72250 m to start dropping, 1.5 x 0.24083 = 0.36125 m to
+    # stop. (keypoint, expected kept) against depth 5.0:
+    cases = [
+        (5.7, True),  # 0.7 <= 0.7225: kept
+        (5.8, False),  # 0.8 > 0.7225: dropped
+        (5.7, False),  # 0.7 > 0.36125 (dropping): still dropped
+        (5.4, False),  # 0.4 > 0.36125: still dropped
+        (5.3, True),  # 0.3 <= 0.36125: kept, dropping ends
+        (5.7, True),  # 0.7 <= 0.7225 again
+    ]
+    kept = [guard.readings(frame(2 + i, kp, 5.0)).keypoint_m is not None for i, (kp, _) in enumerate(cases)]
+    assert kept == [expected for _, expected in cases]
+    assert stats.keypoint_rejected == 3
+
+
+def test_keypoint_check_off_keeps_every_keypoint() -> None:
+    stats = EstimatorStats()
+    guard = MeasurementGuard(guard_config(enabled=False), stats)
+    for k in range(5):
+        assert guard.readings(frame(k, 9.0, 5.0)) == Readings(9.0, SIGMA_KP, 5.0, SIGMA_D)
+    assert stats.keypoint_rejected == 0
+
+
+def test_a_lasting_depth_change_becomes_the_history() -> None:
+    """The history keeps every valid reading, so depth that moves to a new level for good
+    (a new target) is trusted again once it holds the majority of the history."""
+    guard = MeasurementGuard(guard_config(), EstimatorStats())
+    for k in range(6):
+        guard.readings(frame(k, 5.0, 5.0))
+    # Depth jumps to 9.0 and stays; the keypoint (a stale 5.0) disagrees by 4 m.
+    kept = [guard.readings(frame(6 + i, 5.0, 9.0)).keypoint_m is not None for i in range(6)]
+    # Readings 9.0 at frames 6..11 against the last 6 readings: frame 6+i has i agreeing
+    # (the earlier 9.0s; a 5.0 is 4 m away, beyond 0.569 + 3 m/s * 0.6 s) of 6: consistent
+    # from i = 4 (4 of 6 is more than half).
+    assert kept == [True, True, True, True, False, False]
+
+
+def test_reset_forgets_the_depth_history() -> None:
+    stats = EstimatorStats()
+    guard = MeasurementGuard(guard_config(), stats)
+    for k in range(3):
+        guard.readings(frame(k, 5.0, 5.0))
+    guard.reset()
+    # Without history the depth cannot vouch for itself: the keypoint stays.
+    assert guard.readings(frame(3, 9.0, 5.0)).keypoint_m == 9.0
+    assert guard.readings(frame(4, 9.0, None)).keypoint_m == 9.0
+    assert stats.keypoint_rejected == 0
+
+
+readings_strategy = st.lists(
+    st.tuples(
+        st.one_of(st.none(), st.floats(0.3, 60.0)),
+        st.one_of(st.none(), st.floats(0.3, 12.0)),
+    ),
+    min_size=1,
+    max_size=40,
+)
+
+
+@settings(max_examples=200, deadline=None)
+@given(readings_strategy)
+def test_keypoint_check_only_drops_a_keypoint_that_disagrees(
+    pairs: list[tuple[float | None, float | None]],
+) -> None:
+    """For any stream: depth is never touched, and a dropped keypoint is further than the
+    k-sigma tolerance from this frame's depth (or, without one, from some earlier depth)."""
+    stats = EstimatorStats()
+    guard = MeasurementGuard(guard_config(hold_s=2.0), stats)
+    tolerance_m = 3.0 * math.sqrt(SIGMA_KP**2 + SIGMA_D**2)
+    dropped = 0
+    depths_so_far: list[float] = []
+    for k, (kp, d) in enumerate(pairs):
+        r = guard.readings(frame(k, kp, d))
+        assert r.depth_m == d
+        if d is not None:
+            depths_so_far.append(d)
+        if kp is not None and r.keypoint_m is None:
+            dropped += 1
+            if d is not None:
+                assert abs(kp - d) > tolerance_m
+            else:
+                assert any(abs(kp - x) > tolerance_m for x in depths_so_far)
+        else:
+            assert r.keypoint_m == kp
+    assert stats.keypoint_rejected == dropped
+
+
+# --- the gate's lock-out recovery ------------------------------------------------------------
+
+REJECT = (1.0, 0.01)  # y = 1 m, S = 0.01 m^2: y^2 / S = 100 > 9, chi2 rejects
+ACCEPT = (0.0, 0.01)  # y = 0: chi2 accepts
+
+
+def recovering(stats: EstimatorStats | None = None) -> LockoutRecovery:
+    # sqrt(S) = 0.1 m and tolerance 1 sigma: every reading within 0.1 m of the line.
+    return LockoutRecovery(ChiSquareGate(9.0), after=3, tolerance_sigma=1.0, stats=stats)
+
+
+def feed(gate: LockoutRecovery, k: int, depth_m: float, yS: tuple[float, float]) -> bool:
+    return gate.accept(k * TENTH_S_NS, depth_m, *yS)
+
+
+def test_recovery_needs_a_consistent_run_of_rejections() -> None:
+    stats = EstimatorStats()
+    gate = recovering(stats)
+    # 5.0, 5.6, 5.0: the line through them is d = 5.2 (slope 0), residuals -0.2, 0.4, -0.2:
+    # beyond 0.1. Then [5.6, 5.0, 5.0]: d = 5.5 - 3 t, residuals 0.1, -0.2, 0.1: beyond.
+    # Then [5.0, 5.0, 5.0]: on the line: the third clean rejection is accepted.
+    depths = [5.0, 5.6, 5.0, 5.0, 5.0]
+    decisions = [feed(gate, k, d, REJECT) for k, d in enumerate(depths)]
+    assert decisions == [False, False, False, False, True]
+    assert gate.recoveries == 1 and stats.gate_recoveries == 1 and gate.reanchoring
+
+
+def test_recovery_follows_a_moving_line() -> None:
+    gate = recovering()
+    # The person walks away at 1 m/s: 5.0, 5.1, 5.2 lie on d = 5.0 + 1.0 t exactly.
+    assert [feed(gate, k, 5.0 + 0.1 * k, REJECT) for k in range(3)] == [False, False, True]
+
+
+def test_an_inner_acceptance_breaks_the_run() -> None:
+    gate = recovering()
+    assert not feed(gate, 0, 5.0, REJECT)
+    assert not feed(gate, 1, 5.0, REJECT)
+    assert feed(gate, 2, 5.0, ACCEPT)  # the inner gate's own decision; the run restarts
+    assert not feed(gate, 3, 5.0, REJECT)
+    assert not feed(gate, 4, 5.0, REJECT)
+    assert feed(gate, 5, 5.0, REJECT)  # three in a row again
+    assert gate.recoveries == 1
+
+
+def test_reanchoring_accepts_the_line_rejects_spikes_and_ends() -> None:
+    gate = recovering()
+    for k in range(3):
+        feed(gate, k, 5.0, REJECT)  # recovery on the line d = 5.0 (frames 0-2)
+    assert feed(gate, 3, 5.05, REJECT)  # on the line (0.05 <= 0.1): accepted
+    assert not feed(gate, 4, 7.0, REJECT)  # a spike off the line: rejected
+    assert feed(gate, 5, 5.0, REJECT)  # back on the line
+    assert gate.reanchoring
+    # The estimate is back: the inner gate accepts 3 in a row, and re-anchoring ends.
+    assert [feed(gate, 6 + i, 5.0, ACCEPT) for i in range(3)] == [True, True, True]
+    assert not gate.reanchoring
+    assert not feed(gate, 9, 5.0, REJECT)  # a normal rejection again
+    assert gate.recoveries == 1
+
+
+def test_a_track_that_leaves_the_line_for_good_starts_a_new_recovery() -> None:
+    gate = recovering()
+    for k in range(3):
+        feed(gate, k, 5.0, REJECT)
+    # Three readings in a row off the 5.0 line end the track; they lie on their own line.
+    assert [feed(gate, 3 + i, 7.0, REJECT) for i in range(3)] == [False, False, True]
+    assert gate.recoveries == 2 and gate.reanchoring
+
+
+def test_reset_forgets_the_run() -> None:
+    gate = recovering()
+    feed(gate, 0, 5.0, REJECT)
+    feed(gate, 1, 5.0, REJECT)
+    gate.reset()
+    assert not feed(gate, 2, 5.0, REJECT)
+    assert not gate.reanchoring
+
+
+def test_recovery_rejects_bad_arguments() -> None:
+    with pytest.raises(ValueError, match=re.escape("recover_after must be an integer >= 3, got 2")):
+        LockoutRecovery(ChiSquareGate(9.0), after=2, tolerance_sigma=1.0)
+    with pytest.raises(ValueError, match=re.escape("recover_tolerance_sigma must be positive, got -1.0")):
+        LockoutRecovery(ChiSquareGate(9.0), after=3, tolerance_sigma=-1.0)
+
+
+gate_stream = st.lists(
+    st.tuples(st.floats(0.3, 12.0), st.floats(-5.0, 5.0), st.floats(1e-4, 4.0)),
+    min_size=1,
+    max_size=60,
+)
+
+
+@settings(max_examples=200, deadline=None)
+@given(gate_stream, st.integers(3, 8))
+def test_recovery_only_adds_acceptances_after_a_run_of_rejections(
+    stream: list[tuple[float, float, float]], after: int
+) -> None:
+    """Whatever the stream: the wrapper accepts everything the inner gate accepts, and it
+    accepts anything else only after `after` consecutive inner rejections."""
+    inner, wrapped = ChiSquareGate(9.0), LockoutRecovery(ChiSquareGate(9.0), after, 3.0)
+    run = 0
+    recovered = False
+    for k, (d, y, S) in enumerate(stream):
+        inner_ok = inner.accept(k, d, y, S)
+        ok = wrapped.accept(k, d, y, S)
+        run = 0 if inner_ok else run + 1
+        if inner_ok:
+            assert ok
+        elif ok and not recovered:
+            assert run >= after  # the first extra acceptance needs a full run
+            recovered = True
+    assert (wrapped.recoveries > 0) == recovered
+
+
+# --- both estimators on a lock-out stream ----------------------------------------------------
+
+
+def lockout_stream() -> list[Measurement]:
+    """30 Hz: 1 s standing at 5 m (both readings right), 0.4 s lying down with no depth (the
+    keypoint reads 15 m), then 3 s with the depth back (5 m) and the keypoint still 15 m."""
+    frames = [(5.0, 5.0)] * 30 + [(15.0, None)] * 12 + [(15.0, 5.0)] * 90
+    return [
+        Measurement(t_ns=round(k * 1e9 / 30), keypoint_m=kp, depth_m=d)
+        for k, (kp, d) in enumerate(frames)
+    ]
+
+
+def lockout_config(kind: str, *, check: bool, recover: bool) -> EstimatorConfig:
+    return EstimatorConfig(
+        kind=kind,
+        gate=GateConfig(kind="chi2", recover=recover, recover_after=10),
+        depth_noise=DepthNoiseConfig(kind="d435i"),
+        keypoint_noise=KeypointNoiseConfig(kind="proportional"),
+        # The keypoint as a reading of the distance with its own sigma (the smoother's model).
+        ekf=EkfConfig(variant="keypoint_measurement"),
+        keypoint_check=KeypointCheckConfig(enabled=check),
+    )
+
+
+@pytest.mark.parametrize("kind", sorted(REGISTRY))
+def test_without_either_the_estimator_stays_locked_out(kind: str) -> None:
+    estimator = create(lockout_config(kind, check=False, recover=False))
+    estimates = [estimator.update(m) for m in lockout_stream()]
+    # The keypoint dragged the estimate away; the correct depth is then gated out for good.
+    assert estimates[-1].distance_m > 8.0
+    assert sum(e.depth_gated for e in estimates[42:]) == 90
+
+
+@pytest.mark.parametrize("kind", sorted(REGISTRY))
+def test_gate_recovery_reanchors_to_the_depth(kind: str) -> None:
+    estimator = create(lockout_config(kind, check=False, recover=True))
+    estimates = [estimator.update(m) for m in lockout_stream()]
+    # The first 10 depth readings are rejected, then the run is consistent and the estimate
+    # re-anchors; the keypoint (15 m, sigma 0.95 m) still pulls, the depth (sigma 0.08 m)
+    # holds it within a few cm.
+    assert all(e.depth_gated for e in estimates[42:51])
+    assert abs(estimates[-1].distance_m - 5.0) < 0.2
+    assert sum(e.depth_used for e in estimates[-60:]) == 60
+
+
+@pytest.mark.parametrize("kind", sorted(REGISTRY))
+def test_keypoint_check_keeps_the_estimate_on_the_depth(kind: str) -> None:
+    estimator = create(lockout_config(kind, check=True, recover=False))
+    estimates = [estimator.update(m) for m in lockout_stream()]
+    # Lying down without depth, the last depth (5 m, under hold_s = 0.5 s old) vetoes the
+    # 15 m keypoint; with the depth back and consistent with its history (under 2 s old), it
+    # vetoes it again: 12 + 90.
+    assert estimator.stats.keypoint_rejected == 102
+    assert max(abs(e.distance_m - 5.0) for e in estimates) < 0.1
+    assert not any(e.keypoint_used for e in estimates[30:])
