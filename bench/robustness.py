@@ -126,7 +126,8 @@ def main(argv: list[str] | None = None) -> int:
         "# Robustness: keypoint cross-check and gate lock-out recovery (simulation)",
         "",
         f"Command: `{command}`  ",
-        f"Date: {dt.datetime.now().strftime('%Y-%m-%d %H:%M')}; seeds {', '.join(map(str, seeds))}; "
+        f"Date: {dt.datetime.now().strftime('%Y-%m-%d %H:%M')}; "
+        f"seeds {', '.join(map(str, seeds))}; "
         f"{elapsed:.0f} s on this machine.",
         "",
         "Online RMSE [cm], pooled over seeds, on the paper's front end stream (as "
@@ -152,7 +153,11 @@ def main(argv: list[str] | None = None) -> int:
         for guards in GUARDS:
             cells = [f"{rmse_cm(sq[(s, name, guards)]):.2f}" for s in scenarios]
             lines.append(f"| {guards} | " + " | ".join(cells) + " |")
-        lines += ["", "Keypoints dropped / depth readings gated / depth readings used (both on vs off):", ""]
+        lines += [
+            "",
+            "Keypoints dropped / depth readings gated / depth readings used (off, both):",
+            "",
+        ]
         lines += [header.replace("estimator", "counts"), rule]
         for guards in ("off", "both"):
             cells = ["{} / {} / {}".format(*counts[(s, name, guards)]) for s in scenarios]

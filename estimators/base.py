@@ -100,7 +100,7 @@ class DepthHistory:
         depth: the newest consistent reading, if at most `hold_s` old, its tolerance widened
         by max_rate_mps * its age. Held, not extrapolated at the depth's rate: a rate carried
         over a gap overshoots as soon as the person stops (a runner stopping beyond the
-        depth's range), and the hold is short."""
+        depth's range, measured in bench/robustness.py's runs)."""
         last = self.last_consistent
         if last is None:
             return None
@@ -117,7 +117,6 @@ class DepthHistory:
     def clear(self) -> None:
         self._readings.clear()
         self._last_consistent = None
-
 
 
 class MeasurementGuard:

@@ -54,7 +54,9 @@ class GateConfig:
     def __post_init__(self) -> None:
         if isinstance(self.recover_after, bool) or self.recover_after < 3:
             # A line through the readings needs three to say anything about their spread.
-            raise ValueError(f"gate.recover_after must be an integer >= 3, got {self.recover_after}")
+            raise ValueError(
+                f"gate.recover_after must be an integer >= 3, got {self.recover_after}"
+            )
         tol = self.recover_tolerance_sigma
         if not (math.isfinite(tol) and tol > 0):
             raise ValueError(f"gate.recover_tolerance_sigma must be a positive number, got {tol}")
@@ -101,19 +103,20 @@ class KeypointCheckConfig:
     + max_rate_mps * (t - t_j). Otherwise (a spike, a hole-ridden edge, a new target) both
     readings go on to the estimator and its gate. A frame with a keypoint and no depth is
     judged by the newest consistent depth reading if it is at most `hold_s` old, with the
-    tolerance widened by max_rate_mps * its age (lying down, the short S-H line often has no valid depth, and
-    the keypoint reads 3-10x too far). Hysteresis: after a dropped keypoint, the next one
-    judged is dropped already beyond `release_k_sigma` (<= k_sigma) combined sigmas, so a
-    keypoint hovering at the threshold does not flip the estimate frame by frame.
+    tolerance widened by max_rate_mps * its age (lying down, the short S-H line often has
+    no valid depth, and the keypoint reads 3-10x too far). Hysteresis: after a dropped
+    keypoint, the next one judged is dropped already beyond `release_k_sigma` (<= k_sigma)
+    combined sigmas, so a keypoint hovering at the threshold does not flip the estimate
+    frame by frame.
     """
 
     enabled: bool = False
     k_sigma: float = 3.0
-    history: int = 6  # depth readings kept: 0.2 s at 30 Hz without holes
+    history: int = 6  # valid depth readings kept: 0.2 s at 30 Hz without holes
     min_agree: int = 2
     history_s: float = 2.0
-    max_rate_mps: float = 3.0  # relative speed allowed between two depth readings
-    hold_s: float = 0.5
+    max_rate_mps: float = 6.0  # relative speed allowed between two depth readings
+    hold_s: float = 2.0
     release_k_sigma: float = 1.5
 
     def __post_init__(self) -> None:
@@ -124,7 +127,8 @@ class KeypointCheckConfig:
         rel = self.release_k_sigma
         if not (math.isfinite(rel) and 0 < rel <= self.k_sigma):
             raise ValueError(
-                f"keypoint_check.release_k_sigma must be in (0, k_sigma ({self.k_sigma})], got {rel}"
+                "keypoint_check.release_k_sigma must be in (0, k_sigma "
+                f"({self.k_sigma})], got {rel}"
             )
         if not (math.isfinite(self.hold_s) and self.hold_s >= 0):
             raise ValueError(f"keypoint_check.hold_s must be a number >= 0, got {self.hold_s}")

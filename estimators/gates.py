@@ -188,7 +188,8 @@ class LockoutRecovery:
             return True
         else:
             self._rejected.append(sample)
-        if len(self._rejected) < self.after or not _consistent(self._rejected, self.tolerance_sigma):
+        full = len(self._rejected) == self.after
+        if not (full and _consistent(self._rejected, self.tolerance_sigma)):
             return False
         self.recoveries += 1
         if self.stats is not None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -38,10 +39,9 @@ def run(args: argparse.Namespace) -> int:
             writer.write(estimator.update(m))
     for cell in data.bad_cells:
         print(f"{args.measurements}: {cell}: read as a missing reading", file=sys.stderr)
-    s = estimator.stats
+    counters = ", ".join(f"{k} {v}" for k, v in dataclasses.asdict(estimator.stats).items())
     print(
         f"{len(data.measurements)} rows -> {args.output} ({config.estimator.kind}); "
-        f"bad cells {len(data.bad_cells)}, depth used {s.depth_used}, gated {s.depth_gated}, "
-        f"dropped stamps {s.dropped_stamps}, solver recoveries {s.solver_recoveries}"
+        f"bad cells {len(data.bad_cells)}; {counters}"
     )
     return 0

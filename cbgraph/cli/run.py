@@ -45,6 +45,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="storage of the output bag (default mcap)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--strict",
+        action="store_true",
+        help="stop at the first frame that cannot be decoded (default: count it, go on)",
+    )
     p.set_defaults(func=run)
 
 
@@ -68,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
         max_frames=args.max_frames,
         progress=not args.no_progress,
         bag_storage=args.bag_storage,
+        strict=args.strict,
     )
     print_result(result)
     return 0

@@ -31,14 +31,6 @@ def _type_name(hint: Any) -> str:
     return getattr(hint, "__name__", str(hint))
 
 
-def _default(f: dataclasses.Field[Any]) -> Any:
-    if f.default is not dataclasses.MISSING:
-        return f.default
-    if f.default_factory is not dataclasses.MISSING:
-        return f.default_factory()
-    return dataclasses.MISSING
-
-
 def _format(value: Any) -> str:
     if value is None:
         return "null"
@@ -51,19 +43,23 @@ def _format(value: Any) -> str:
     return f"`{value}`"
 
 
-def _sections(cls: type, prefix: str) -> Iterator[tuple[str, type, list[tuple[str, str, str]]]]:
+def _sections(
+    instance: Any, prefix: str
+) -> Iterator[tuple[str, type, list[tuple[str, str, str]]]]:
+    """Walk a default instance, so that defaults set by a parent's factory are the ones shown."""
+    cls = type(instance)
     hints = typing.get_type_hints(cls)
     rows: list[tuple[str, str, str]] = []
-    nested: list[tuple[str, type]] = []
-    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+    nested: list[tuple[str, Any]] = []
+    for f in dataclasses.fields(cls):
         if f.name == "source_file":
             continue
-        hint = hints[f.name]
+        value = getattr(instance, f.name)
         key = f"{prefix}.{f.name}" if prefix else f.name
-        if dataclasses.is_dataclass(hint):
-            nested.append((key, hint))  # type: ignore[arg-type]
+        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+            nested.append((key, value))
         else:
-            rows.append((key, _type_name(hint), _format(_default(f))))
+            rows.append((key, _type_name(hints[f.name]), _format(value)))
     if prefix:
         yield prefix, cls, rows
     for key, sub in nested:
@@ -85,7 +81,7 @@ def reference_markdown() -> str:
         "EKF and gate), `jetson.yaml` (TensorRT on the Jetson).",
         "",
     ]
-    for key, cls, rows in _sections(Config, ""):
+    for key, cls, rows in _sections(Config(), ""):
         out.append(f"## `{key}`")
         out.append("")
         doc = inspect.cleandoc(cls.__doc__ or "")

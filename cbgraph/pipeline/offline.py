@@ -15,6 +15,7 @@ ground truth is present `table.md` / `table.csv` (the paper's table) and `plot.p
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 import time
@@ -26,6 +27,7 @@ from typing import IO, Any
 import numpy as np
 
 from cbgraph.errors import InputError
+from estimators.records import Measurement
 
 __all__ = ["RunOutputs", "RunResult", "TableRow", "run_offline", "run_sample_demo"]
 
@@ -217,6 +219,7 @@ def run_offline(
     bag_storage: str = "mcap",
     frontend_factory: Callable[[Any], Any] | None = None,
     estimator_configs: Mapping[str, Any] | None = None,
+    strict: bool = False,
 ) -> RunResult:
     """Run the pipeline over the bag `input_path`, writing into `output_dir`.
 
@@ -230,6 +233,9 @@ def run_offline(
             configured `VisionFrontend`, real network and weights).
         estimator_configs: an `EstimatorConfig` per kind that should not use
             `config.estimator` (the demo runs the EKF with the paper's settings).
+        strict: stop at the first frame whose image cannot be decoded. By default such a
+            frame is counted (`corrupt_frames`, its stamp and error in the warnings), the
+            estimators see it as a frame without readings, and the run goes on.
 
     Raises:
         InputError (and subclasses): a bag that cannot be read, a missing topic, an image
@@ -250,7 +256,8 @@ def run_offline(
     if ground_truth_csv is not None:
         gt_cfg = replace(gt_cfg, csv=Path(ground_truth_csv))
 
-    source = BagSource(input_path, config.source)
+    # Lazy frames decode on access, so that one undecodable frame can be counted and skipped.
+    source = BagSource(input_path, config.source, lazy=not strict)
     writers: _Outputs | None = None
     records: list[tuple[int, float | None, Any]] = []  # (t_ns, gt, measurement)
     estimates: dict[str, list[Any]] = {k: [] for k in kinds}
@@ -258,6 +265,8 @@ def run_offline(
     frontend: Any = None
     ground_truth = None
     frames_processed = 0
+    corrupt: list[str] = []
+    estimators: dict[str, Any] = {}
     try:
         if gt_cfg.csv is not None:
             ground_truth = ground_truth_from_csv(gt_cfg.csv, gt_cfg.max_gap_s)
@@ -289,16 +298,30 @@ def run_offline(
                         f"{source.path}: camera intrinsics changed mid-run at {frame.t_ns} ns "
                         f"({frontend.intrinsics} -> {frame.intrinsics}); split the recording"
                     )
-                fr = frontend.process(frame.t_ns, frame.color, frame.depth_m)
-                report = fr.report
-                m = report.measurement
+                try:
+                    color, depth_m = frame.color, frame.depth_m
+                except InputError as exc:
+                    if strict:
+                        raise
+                    corrupt.append(f"frame {frame.t_ns} ns: {exc}")
+                    color = depth_m = None
+                if color is None:
+                    report = None
+                    m = Measurement(t_ns=frame.t_ns)
+                else:
+                    report = frontend.process(frame.t_ns, color, depth_m).report
+                    m = report.measurement
                 if frame.ego_velocity_mps is not None:
                     # The drone's own motion, from the bag's twist topic (Measurement is frozen).
                     m = replace(m, ego_velocity_mps=frame.ego_velocity_mps)
                 gt = (
                     ground_truth.lookup(frame.t_ns).distance_m if ground_truth is not None else None
                 )
-                line = report.analysis.line if report.analysis is not None else None
+                line = (
+                    report.analysis.line
+                    if report is not None and report.analysis is not None
+                    else None
+                )
                 sh_line_px = None if line is None else (line.shoulder_xy_px, line.hip_xy_px)
                 writers.measurements.write(m)
                 writers.frame_row(
@@ -318,8 +341,8 @@ def run_offline(
                         ),
                         str(m.depth_valid_count),
                         "" if m.track_id is None else str(m.track_id),
-                        report.keypoint_reason or "",
-                        report.depth_reason or "",
+                        "corrupt_frame" if report is None else report.keypoint_reason or "",
+                        "corrupt_frame" if report is None else report.depth_reason or "",
                     ]
                 )
                 for kind, estimator in estimators.items():
@@ -344,6 +367,13 @@ def run_offline(
         result.counts = _counts(
             source, frames_processed, counters, ground_truth, estimates, max_frames
         )
+        result.counts["corrupt_frames"] = len(corrupt)
+        result.counts["estimator_stats"] = {
+            kind: dataclasses.asdict(est.stats) for kind, est in estimators.items()
+        }
+        result.warnings += [f"corrupt frame skipped: {c}" for c in corrupt[:20]]
+        if len(corrupt) > 20:
+            result.warnings.append(f"... and {len(corrupt) - 20} more corrupt frames")
         if ground_truth is not None:
             result.warnings += ground_truth.warnings()
         if frontend is not None:

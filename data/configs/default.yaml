@@ -20,8 +20,8 @@ estimator:
     history: 6                     # valid depth readings kept
     min_agree: 2                   # of them (and more than half) must agree with this one
     history_s: 2.0                 # older readings are forgotten
-    max_rate_mps: 3.0              # relative speed allowed between two depth readings
-    hold_s: 0.5                    # no depth this frame: the newest consistent one judges
+    max_rate_mps: 6.0              # relative speed allowed between two depth readings
+    hold_s: 2.0                    # no depth this frame: the newest consistent one judges
     release_k_sigma: 1.5           # after a drop, drop again beyond this (hysteresis)
   depth_noise:
     kind: d435i

@@ -60,7 +60,10 @@ def test_keypoint_check_config_rejects_bad_values(kwargs: dict, message: str) ->
     ("kwargs", "message"),
     [
         ({"recover_after": 2}, "gate.recover_after must be an integer >= 3, got 2"),
-        ({"recover_tolerance_sigma": 0.0}, "gate.recover_tolerance_sigma must be a positive number, got 0.0"),
+        (
+            {"recover_tolerance_sigma": 0.0},
+            "gate.recover_tolerance_sigma must be a positive number, got 0.0",
+        ),
     ],
 )
 def test_gate_config_rejects_bad_recovery_values(kwargs: dict, message: str) -> None:
@@ -163,7 +166,10 @@ def test_hysteresis_keeps_dropping_a_keypoint_near_the_threshold() -> None:
         (5.3, True),  # 0.3 <= 0.36125: kept, dropping ends
         (5.7, True),  # 0.7 <= 0.7225 again
     ]
-    kept = [guard.readings(frame(2 + i, kp, 5.0)).keypoint_m is not None for i, (kp, _) in enumerate(cases)]
+    kept = [
+        guard.readings(frame(2 + i, kp, 5.0)).keypoint_m is not None
+        for i, (kp, _) in enumerate(cases)
+    ]
     assert kept == [expected for _, expected in cases]
     assert stats.keypoint_rejected == 3
 
@@ -320,7 +326,8 @@ def test_reset_forgets_the_run() -> None:
 def test_recovery_rejects_bad_arguments() -> None:
     with pytest.raises(ValueError, match=re.escape("recover_after must be an integer >= 3, got 2")):
         LockoutRecovery(ChiSquareGate(9.0), after=2, tolerance_sigma=1.0)
-    with pytest.raises(ValueError, match=re.escape("recover_tolerance_sigma must be positive, got -1.0")):
+    message = "recover_tolerance_sigma must be positive, got -1.0"
+    with pytest.raises(ValueError, match=re.escape(message)):
         LockoutRecovery(ChiSquareGate(9.0), after=3, tolerance_sigma=-1.0)
 
 
@@ -403,7 +410,7 @@ def test_gate_recovery_reanchors_to_the_depth(kind: str) -> None:
 def test_keypoint_check_keeps_the_estimate_on_the_depth(kind: str) -> None:
     estimator = create(lockout_config(kind, check=True, recover=False))
     estimates = [estimator.update(m) for m in lockout_stream()]
-    # Lying down without depth, the last depth (5 m, under hold_s = 0.5 s old) vetoes the
+    # Lying down without depth, the last depth (5 m, under hold_s = 2 s old) vetoes the
     # 15 m keypoint; with the depth back and consistent with its history (under 2 s old), it
     # vetoes it again: 12 + 90.
     assert estimator.stats.keypoint_rejected == 102

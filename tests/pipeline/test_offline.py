@@ -264,7 +264,8 @@ def test_error_mid_run_keeps_the_outputs_so_far(
     bag = tmp_path / "bad"
     write_run(bag, "mcap", no_depth=(), bad_color=4)
     out = tmp_path / "out"
-    assert main(["run", "--input", str(bag), "--output", str(out), "--no-progress"]) == 2
+    argv = ["run", "--input", str(bag), "--output", str(out), "--no-progress", "--strict"]
+    assert main(argv) == 2
     err = capsys.readouterr().err
     assert "cbgraph run: error: unsupported colour encoding 'yuv422'" in err
     summary = json.loads((out / "summary.json").read_text())
@@ -298,6 +299,32 @@ def test_missing_topic_and_truncated_bag(
         main(["run", "--input", str(bag), "--output", str(tmp_path / "o2"), "--no-progress"]) == 2
     )
     assert "(truncated or corrupt?)" in capsys.readouterr().err
+
+
+def test_corrupt_frame_is_counted_and_the_run_goes_on(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bag = tmp_path / "bad"
+    write_run(bag, "mcap", no_depth=(), bad_color=4)
+    out = tmp_path / "out"
+    assert main(["run", "--input", str(bag), "--output", str(out), "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    assert "warning: corrupt frame skipped: frame " in printed
+    assert "unsupported colour encoding 'yuv422'" in printed
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["completed"] is True
+    counts = summary["counts"]
+    assert counts["corrupt_frames"] == 1 and counts["processed"] == N
+    # Every frame has its rows: the corrupt one as a frame without readings.
+    measurements = rows(out / "measurements.csv")
+    assert len(measurements) == N
+    assert measurements[4]["keypoint_m"] == "" and measurements[4]["depth_m"] == ""
+    frames = rows(out / "frames.csv")
+    assert list(frames[4].values())[-2:] == ["corrupt_frame", "corrupt_frame"]
+    kind = summary["estimators"][0]
+    assert len(rows(out / f"estimates_{kind}.csv")) == N
+    stats = counts["estimator_stats"][kind]
+    assert stats["updates"] == N and stats["depth_used"] + stats["depth_gated"] <= N - 1
 
 
 def test_output_bag_is_never_overwritten(
