@@ -263,6 +263,10 @@ def report(
         "## Headline: RMSE [cm]",
         "",
     ]
+    # The strongest EKF reading, chosen once over every scenario (mean of per-scenario RMSE),
+    # so that the smoother is also measured against the best the paper's filter can do.
+    ekf_labels = [label for label in labels if label.startswith("ekf ")]
+    best_ekf = min(ekf_labels, key=lambda lab: float(np.mean([stats(s, lab).rmse_m for s in scenarios])))
     rows = []
     for s in scenarios:
         p_ekf = pools[(s, PAPER_EKF)]
@@ -275,8 +279,10 @@ def report(
                 f2(100 * stats(s, "keypoint only").rmse_m),
                 f2(100 * stats(s, "depth only").rmse_m),
                 f2(100 * stats(s, PAPER_EKF).rmse_m),
+                f2(100 * stats(s, best_ekf).rmse_m),
                 f2(100 * stats(s, on1).rmse_m),
                 f"{ratio:.2f} ({per_seed.min():.2f}-{per_seed.max():.2f})",
+                f"{stats(s, on1).rmse_m / stats(s, best_ekf).rmse_m:.2f}",
                 f2(100 * stats(s, sm1).rmse_m),
             ]
         )
@@ -287,13 +293,20 @@ def report(
                 "keypoint only",
                 "depth only",
                 "paper EKF",
+                "best EKF",
                 f"smoother {HEADLINE_LAG_S:g} s online",
                 "ratio smoother / paper EKF (per-seed range)",
+                "ratio smoother / best EKF",
                 f"smoother {HEADLINE_LAG_S:g} s smoothed",
             ],
             rows,
         )
     )
+    lines += [
+        "",
+        f"`paper EKF`: paper.yaml as shipped ({PAPER_EKF}). `best EKF`: `{best_ekf}`, the EKF",
+        "variant and gate with the lowest mean RMSE over these scenarios (paper noise constants).",
+    ]
     beaten = [s for s in scenarios if stats(s, on1).rmse_m < stats(s, PAPER_EKF).rmse_m]
     lines += [
         "",
@@ -357,10 +370,44 @@ def report(
     lines.append("")
 
     lines += [
+        "## Which reading of the paper's EKF reproduces its claims",
+        "",
+        "The paper's tables show the fused distance beating both the keypoint and the depth",
+        "distance on RMSE in the discrete and lateral scenarios (and on |mean error| in all",
+        "three). A cell is `yes` when the EKF's RMSE (|mean|) is below both baselines' here.",
+        "",
+    ]
+    indoor = [s for s in ("discrete", "continuous", "lateral") if s in scenarios]
+    claim_rows = []
+    reproduces = []
+    for label in ekf_labels:
+        cells = [label]
+        ok_all = True
+        for s in indoor:
+            e = stats(s, label)
+            k, d = stats(s, "keypoint only"), stats(s, "depth only")
+            rmse_ok = e.rmse_m < min(k.rmse_m, d.rmse_m)
+            mean_ok = e.abs_mean_m < min(k.abs_mean_m, d.abs_mean_m)
+            cells.append(f"{'yes' if rmse_ok else 'no'} ({'yes' if mean_ok else 'no'})")
+            if s in ("discrete", "lateral"):
+                ok_all = ok_all and rmse_ok
+        claim_rows.append(cells)
+        if ok_all and indoor:
+            reproduces.append(label)
+    if indoor:
+        lines.append(table(["method"] + [f"{s}: RMSE (abs mean)" for s in indoor], claim_rows))
+        lines += [
+            "",
+            "Readings that reproduce the RMSE claim in discrete and lateral: "
+            + (", ".join(f"`{r}`" for r in reproduces) if reproduces else "none")
+            + ".",
+            "",
+        ]
+
+    lines += [
         "## Every EKF variant with every gate: RMSE [cm] (coverage 100% once initialised)",
         "",
     ]
-    ekf_labels = [label for label in labels if label.startswith("ekf ")]
     lines.append(
         table(
             ["method"] + scenarios,

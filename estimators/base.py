@@ -3,6 +3,7 @@ validation with counters, and the noise models applied to each reading."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -13,7 +14,19 @@ from estimators.errors import StampError
 from estimators.noise import depth_sigma_m, keypoint_sigma_m
 from estimators.records import Estimate, Measurement
 
-__all__ = ["DepthHistory", "Estimator", "EstimatorStats", "MeasurementGuard", "Readings"]
+__all__ = [
+    "MAX_READING_M",
+    "DepthHistory",
+    "Estimator",
+    "EstimatorStats",
+    "MeasurementGuard",
+    "Readings",
+    "dropped_estimate",
+]
+
+# Readings beyond this are arithmetic accidents, not camera or model outputs; they are counted
+# as invalid so that the state (and F x over a long gap) cannot overflow to inf or NaN.
+MAX_READING_M = 1.0e6
 
 
 @runtime_checkable
@@ -34,7 +47,15 @@ class Estimator(Protocol):
 
 @dataclass
 class EstimatorStats:
-    """Counters of what an estimator did with its input (explicit, counted fallbacks)."""
+    """Counters of what an estimator did with its input (explicit, counted fallbacks).
+
+    `smoothed_skipped` (the smoother only): frames that left the smoother's window without
+    ever being reported as `Estimate.smoothed`. Each update reports the oldest frame left in
+    the window; an update whose cutoff (newest - lag) crosses two frames at once (30 Hz stamps
+    rounded to whole nanoseconds do that now and then) marginalises one frame unreported, and
+    a window dropped whole (a track lost for more than `max_gap_s`, a solver recovery, a
+    reset) takes its unreported frames with it.
+    """
 
     updates: int = 0
     dropped_stamps: int = 0
@@ -45,9 +66,12 @@ class EstimatorStats:
     keypoint_used: int = 0
     solver_recoveries: int = 0
     scale_resets: int = 0  # the scale went back to its prior on a change of target
-    ego_missing: int = 0  # `use_ego_velocity` frames without a usable ego velocity (taken as 0)
+    # `use_ego_velocity` frames without a usable ego velocity: the other end of the interval's
+    # velocity is held for it (0 when that one is missing too), see `EgoInput`.
+    ego_missing: int = 0
     keypoint_rejected: int = 0  # keypoints dropped by `keypoint_check` (depth disagreed)
     gate_recoveries: int = 0  # lock-outs ended by the gate's recovery (`gate.recover`)
+    smoothed_skipped: int = 0  # smoother frames never reported as smoothed (see above)
 
 
 class Readings(NamedTuple):
@@ -126,15 +150,22 @@ class MeasurementGuard:
     first), raises `StampError` for a duplicate or backwards stamp, or returns `DROP` when
     the config says `on_bad_stamp: drop` (counted in `stats.dropped_stamps`).
 
-    `readings` applies the noise models and, with `keypoint_check.enabled`, drops a keypoint
-    that disagrees with a depth reading which follows its own recent history (counted in
-    `stats.keypoint_rejected`). Why the depth is the judge: the depth's errors are brief
-    (reflection spikes, fast-motion bleed, holes) or small (edges, overshoot), and a brief
-    one breaks the agreement with the depth's own history, so the keypoint is then kept and
-    the gate decides; the keypoint's errors are lasting and large (posture: lying down the
-    S-H line shortens to cos 70 deg = 0.34, a 3x distance; the person's size: 6-12%), and
-    no history check would see them. A depth that agrees with its past and disagrees with
-    the keypoint by more than k combined sigmas is far likelier right.
+    `readings` drops readings above `MAX_READING_M` (`plausible`), applies the noise models
+    and, with `keypoint_check.enabled`, drops a keypoint that disagrees with a depth reading
+    which follows its own recent history (counted in `stats.keypoint_rejected`). With the
+    person's scale estimated (`scale.enabled`) the keypoint reads p / s, so the estimator
+    passes its scale (s, sigma_s) as `keypoint_scale` and the check compares the calibrated
+    keypoint distance s kp, with sigma sqrt((s sigma_kp)^2 + (kp sigma_s)^2), with the depth:
+    the raw keypoint of a person whose s is well off 1 would disagree with every depth
+    reading, and the check would reject the very keypoints that teach s.
+
+    Why the depth is the judge: the depth's errors are brief (reflection spikes, fast-motion
+    bleed, holes) or small (edges, overshoot), and a brief one breaks the agreement with the
+    depth's own history, so the keypoint is then kept and the gate decides; the keypoint's
+    errors are lasting and large (posture: lying down the S-H line shortens to cos 70 deg =
+    0.34, a 3x distance; the person's size: 6-12%), and no history check would see them. A
+    depth that agrees with its past and disagrees with the keypoint by more than k combined
+    sigmas is far likelier right.
     """
 
     DROP = -1.0
@@ -162,13 +193,33 @@ class MeasurementGuard:
         self.last_t_ns = t_ns
         return None if last is None else (t_ns - last) * 1e-9
 
-    def readings(self, measurement: Measurement) -> Readings:
+    def plausible(self, measurement: Measurement) -> Measurement:
+        """`measurement` without readings above MAX_READING_M (counted as invalid), before the
+        noise models see them (a float's `**` raises OverflowError past about 1e154)."""
+        m = measurement
+        if m.keypoint_m is not None and m.keypoint_m > MAX_READING_M and m.has_keypoint:
+            self.stats.invalid_keypoints += 1
+            m = dataclasses.replace(m, keypoint_m=None)
+        if m.depth_m is not None and m.depth_m > MAX_READING_M and m.has_depth:
+            self.stats.invalid_depths += 1
+            m = dataclasses.replace(m, depth_m=None)
+        return m
+
+    def readings(
+        self, measurement: Measurement, keypoint_scale: tuple[float, float] | None = None
+    ) -> Readings:
+        """The usable readings of `measurement` with their sigmas (see the class docstring);
+        `keypoint_scale`: the estimator's (s, sigma_s) of the person's scale with
+        `scale.enabled`, None for the fixed-scale model (keypoint = distance)."""
         cfg = self.config
+        measurement = self.plausible(measurement)
         keypoint_m = measurement.keypoint_m
         kp_sigma: float | None = None
         if measurement.has_keypoint:
             assert keypoint_m is not None
-            kp_sigma = keypoint_sigma_m(cfg.keypoint_noise, keypoint_m, measurement.keypoint_sigma_m)
+            kp_sigma = keypoint_sigma_m(
+                cfg.keypoint_noise, keypoint_m, measurement.keypoint_sigma_m
+            )
         else:
             if keypoint_m is not None:
                 self.stats.invalid_keypoints += 1
@@ -182,11 +233,17 @@ class MeasurementGuard:
             if depth_m is not None:
                 self.stats.invalid_depths += 1
             depth_m = None
-        if self._depth_history is not None and self._keypoint_rejected(
-            measurement.t_ns, keypoint_m, kp_sigma, depth_m, d_sigma
-        ):
-            self.stats.keypoint_rejected += 1
-            keypoint_m, kp_sigma = None, None
+        if self._depth_history is not None:
+            check_m, check_sigma = keypoint_m, kp_sigma
+            if keypoint_scale is not None and keypoint_m is not None and kp_sigma is not None:
+                # The calibrated keypoint distance s kp (the model: kp = p / s) and its sigma
+                # to first order in both factors' errors: (s sigma_kp)^2 + (kp sigma_s)^2.
+                scale, scale_sigma = keypoint_scale
+                check_m = scale * keypoint_m
+                check_sigma = math.hypot(scale * kp_sigma, keypoint_m * scale_sigma)
+            if self._keypoint_rejected(measurement.t_ns, check_m, check_sigma, depth_m, d_sigma):
+                self.stats.keypoint_rejected += 1
+                keypoint_m, kp_sigma = None, None
         return Readings(keypoint_m, kp_sigma, depth_m, d_sigma)
 
     def _keypoint_rejected(
@@ -232,3 +289,19 @@ class MeasurementGuard:
         if self._depth_history is not None:
             self._depth_history.clear()
         self._dropping = False
+
+
+def dropped_estimate(previous: Estimate | None, t_ns: int) -> Estimate:
+    """The answer to a measurement dropped for its stamp (`on_bad_stamp: drop`): the previous
+    estimate (uninitialised when there is none) at `t_ns`, marked `dropped`, with no reading
+    used or gated and no smoothed value."""
+    base = previous if previous is not None else Estimate.uninitialized(t_ns)
+    return dataclasses.replace(
+        base,
+        t_ns=t_ns,
+        dropped=True,
+        depth_used=False,
+        keypoint_used=False,
+        depth_gated=False,
+        smoothed=None,
+    )

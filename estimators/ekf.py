@@ -33,8 +33,9 @@ Beyond the paper (docs/scale-and-ego.md):
 - `use_ego_velocity`: the state's rate is the person's own; the constant-velocity prediction
   adds the camera's own travel away from the person (`EgoInput.displacement_m`, the
   trapezoid of `Measurement.ego_velocity_mps`), p^- = p + dt v + travel (a known input: F
-  and Q do not change). `Estimate.rate_mps` stays the distance's rate, v + u (u this frame's
-  ego velocity).
+  and Q do not change). `Estimate.rate_mps` stays the distance's rate, v + u, with u the
+  ego velocity the prediction used for this end of the interval (`EgoInput.current_mps`:
+  this frame's, or the previous frame's held when this frame's is missing).
 - `scale.enabled` (with the `keypoint_measurement` variant only: the others do not model the
   keypoint as a reading of p): a third state s, the person's scale, x = [p, v, s], a random
   walk (Q_ss = sigma_rw^2 dt), and the keypoint reading h(x) = p / s linearised at x^-,
@@ -54,7 +55,13 @@ from typing import NamedTuple, get_args
 import numpy as np
 from numpy.typing import NDArray
 
-from estimators.base import EstimatorStats, MeasurementGuard, Readings
+from estimators.base import (
+    MAX_READING_M,
+    EstimatorStats,
+    MeasurementGuard,
+    Readings,
+    dropped_estimate,
+)
 from estimators.config import EkfVariant, EstimatorConfig
 from estimators.gates import Gate, make_gate
 from estimators.records import Estimate, Measurement
@@ -70,10 +77,7 @@ from estimators.scale import (
 __all__ = ["MAX_READING_M", "VARIANTS", "PaperEkf"]
 
 VARIANTS: tuple[str, ...] = get_args(EkfVariant)
-
-# Readings beyond this are arithmetic accidents, not camera or model outputs; they are counted
-# as invalid so that the state (and F x over a long gap) cannot overflow to inf or NaN.
-MAX_READING_M = 1.0e6
+# MAX_READING_M (estimators.base) is re-exported here, where it was first defined.
 
 
 class _State(NamedTuple):
@@ -103,7 +107,7 @@ class PaperEkf:
         self.config = config
         self.stats = EstimatorStats()
         self._guard = MeasurementGuard(readings_config(config), self.stats)
-        self._gate: Gate = make_gate(config.gate)
+        self._gate: Gate = make_gate(config.gate, self.stats)
         self._variant = config.ekf.variant
         self._scaled = config.scale.enabled
         if self._scaled and self._variant != "keypoint_measurement":
@@ -182,14 +186,22 @@ class PaperEkf:
         t_ns = measurement.t_ns
         dt_s = self._guard.admit(t_ns)
         if dt_s == MeasurementGuard.DROP:
-            return self._dropped(t_ns)
+            return dropped_estimate(self._last, t_ns)
         self.stats.updates += 1
-        readings = self._guard.readings(self._plausible(measurement))
-        travel_m = 0.0 if self._ego is None else self._ego.displacement_m(measurement, dt_s)
+        keypoint_scale = None
         if self._scaled:
             new_target = self._target.changed(measurement.track_id)  # called on every frame
             if new_target and self._state3 is not None and self.config.scale.reset == "new_track":
                 self._reset_scale()
+            # The keypoint cross-check judges the calibrated keypoint s kp (the prior's s
+            # before the first frame, and after a reset on a new target).
+            keypoint_scale = self.scale_estimate or (
+                self.config.scale.initial,
+                self.config.scale.initial_sigma,
+            )
+        readings = self._guard.readings(measurement, keypoint_scale)
+        travel_m = 0.0 if self._ego is None else self._ego.displacement_m(measurement, dt_s)
+        if self._scaled:
             estimate = self._update_scaled(t_ns, dt_s, readings, travel_m)
         elif self._state is None:
             estimate = self._initialise(t_ns, readings)
@@ -212,29 +224,6 @@ class PaperEkf:
         if cfg.q_per_second:
             return cfg.q_p_m2 * dt_s, cfg.q_v_m2ps2 * dt_s
         return cfg.q_p_m2, cfg.q_v_m2ps2
-
-    def _plausible(self, m: Measurement) -> Measurement:
-        """`m` without readings above MAX_READING_M (counted as invalid), before the noise
-        models see them (a float's `**` raises OverflowError past about 1e154)."""
-        if m.keypoint_m is not None and m.keypoint_m > MAX_READING_M and m.has_keypoint:
-            self.stats.invalid_keypoints += 1
-            m = dataclasses.replace(m, keypoint_m=None)
-        if m.depth_m is not None and m.depth_m > MAX_READING_M and m.has_depth:
-            self.stats.invalid_depths += 1
-            m = dataclasses.replace(m, depth_m=None)
-        return m
-
-    def _dropped(self, t_ns: int) -> Estimate:
-        previous = self._last if self._last is not None else Estimate.uninitialized(t_ns)
-        return dataclasses.replace(
-            previous,
-            t_ns=t_ns,
-            dropped=True,
-            depth_used=False,
-            keypoint_used=False,
-            depth_gated=False,
-            smoothed=None,
-        )
 
     def _initialise(self, t_ns: int, r: Readings) -> Estimate:
         cfg = self.config.ekf

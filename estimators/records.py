@@ -83,8 +83,11 @@ class Estimate:
         initialized: the estimator has had at least one reading since its last reset.
         dropped: the measurement was dropped (bad stamp, `on_bad_stamp: drop`); the state
             is the previous one, unchanged.
-        smoothed: for the smoother, its estimate at about `t_ns - lag`; None otherwise or
-            while the window is shorter than the lag.
+        smoothed: for the smoother, its estimate of the oldest frame still in its window
+            (about `t_ns - lag`); None otherwise or while the window is shorter than the
+            lag. One frame per update: a frame marginalised in the same update as an older
+            one, or dropped with its window (a lost track), never gets one; the smoother
+            counts those in `stats.smoothed_skipped`.
     """
 
     t_ns: int

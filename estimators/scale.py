@@ -81,34 +81,39 @@ class EgoInput:
     interval that ends at `m`: the trapezoid of the velocities at both ends (the exact
     travel under a linear velocity change, and u * dt for a constant one); with only one end
     known, that one held; with neither, 0. A missing or non-finite velocity is counted in
-    `stats.ego_missing`.
+    `stats.ego_missing`. `current_mps` is the velocity that travel used for the interval's
+    end at `m`: this frame's, the previous frame's where this one is missing (held), 0 where
+    both are; the estimators report the distance's rate v + `current_mps`, so the rate
+    agrees with the prediction.
     """
 
     def __init__(self, stats: EstimatorStats) -> None:
         self.stats = stats
         self._previous_mps: float | None = None
-        self.current_mps: float = 0.0  # this frame's velocity (0 when unknown), m/s
+        self.current_mps: float = 0.0  # the velocity used for this frame's end, m/s
 
     def observe(self, m: Measurement) -> float | None:
-        """The usable velocity of `m` (m/s), counting a missing one; sets `current_mps`."""
+        """The usable velocity of `m` (m/s), None (counted) when it is missing."""
         u = m.ego_velocity_mps
         if u is None or not math.isfinite(u):
             self.stats.ego_missing += 1
-            self.current_mps = 0.0
             return None
-        self.current_mps = float(u)
         return float(u)
 
     def displacement_m(self, m: Measurement, dt_s: float | None) -> float:
-        """Observe `m` and return the camera's travel since the previous frame, metres."""
+        """Observe `m` and return the camera's travel since the previous frame, metres;
+        sets `current_mps`."""
         previous = self._previous_mps
         u = self.observe(m)
+        # Held: a missing velocity is the previous frame's for this end (the next interval
+        # starts from `u` itself, so two missing in a row give no travel).
+        held = u if u is not None else previous
+        self.current_mps = 0.0 if held is None else held
         self._previous_mps = u
         if dt_s is None:
             return 0.0
         if u is not None and previous is not None:
             return 0.5 * dt_s * (previous + u)
-        held = u if u is not None else previous
         return 0.0 if held is None else dt_s * held
 
     def reset(self) -> None:

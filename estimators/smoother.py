@@ -81,9 +81,8 @@ import numpy as np
 from gtsam.symbol_shorthand import X
 from numpy.typing import NDArray
 
-from estimators.base import EstimatorStats, MeasurementGuard, Readings
+from estimators.base import EstimatorStats, MeasurementGuard, Readings, dropped_estimate
 from estimators.config import EstimatorConfig
-from estimators.ekf import MAX_READING_M
 from estimators.gates import Gate, make_gate
 from estimators.records import Estimate, Measurement, SmoothedEstimate
 from estimators.scale import (
@@ -314,11 +313,16 @@ class FixedLagSmoother:
         self._travel_m = 0.0
         self._frame_ego_mps = 0.0
         self._guard = MeasurementGuard(readings_config(config), self.stats)
-        self._gate: Gate = make_gate(config.gate)
+        self._gate: Gate = make_gate(config.gate, self.stats)
         self._mestimator = _mestimator(cfg.robust, cfg.robust_threshold)
         self._solver: gtsam.FixedLagSmoother | None = None
         self._window: deque[_Frame] = deque()
         self._window_full = False
+        # `stats.smoothed_skipped`: the stamp of the newest frame reported as smoothed, and
+        # the frames counted when a window was dropped, uncounted if the rebuilt window takes
+        # them back (`_reseed`, the retried frame).
+        self._reported_t_ns: int | None = None
+        self._dropped_unreported: set[int] = set()
         # Covariance recursion over the window, oldest first (see `_solve`): P_{j|k} and
         # Cov(x_j, x_k | readings to k) for every frame j in the window, shape (n, d, d).
         d = 3 if self._scaled else 2
@@ -390,6 +394,8 @@ class FixedLagSmoother:
         self._guard.reset()
         self._gate.reset()
         self._drop_window()
+        self._reported_t_ns = None
+        self._dropped_unreported.clear()
         self._key = -1
         self._t0_ns = None
         self._x = None
@@ -407,17 +413,24 @@ class FixedLagSmoother:
         t_ns = measurement.t_ns
         dt_s = self._guard.admit(t_ns)
         if dt_s == MeasurementGuard.DROP:
-            return self._dropped(t_ns)
+            return dropped_estimate(self._last, t_ns)
         self.stats.updates += 1
-        readings = self._guard.readings(self._plausible(measurement))
-        ego = self._ego
-        self._travel_m = 0.0 if ego is None else ego.displacement_m(measurement, dt_s)
+        keypoint_scale = None
         if self._scaled:
             new_target = self._target.changed(measurement.track_id)  # called on every frame
             self._reset_scale = (
                 new_target and self._x is not None and self.config.scale.reset == "new_track"
             )
             self.stats.scale_resets += self._reset_scale
+            # The keypoint cross-check judges the calibrated keypoint s kp: the newest
+            # frame's scale, or the prior's before the first frame and on a new target.
+            current = self.scale_estimate
+            if current is None or self._reset_scale:
+                current = (self.config.scale.initial, self.config.scale.initial_sigma)
+            keypoint_scale = current
+        readings = self._guard.readings(measurement, keypoint_scale)
+        ego = self._ego
+        self._travel_m = 0.0 if ego is None else ego.displacement_m(measurement, dt_s)
         if self._t0_ns is None:
             self._t0_ns = t_ns
         # Seconds since the first stamp: small doubles keep sub-microsecond resolution.
@@ -717,7 +730,7 @@ class FixedLagSmoother:
         except _GTSAM_ERRORS:
             self._solver = None  # the retry in `_step` then fails and keeps the prediction
             return
-        self._window.append(_Frame(key, self._t_s, self._t_ns, self._frame_ego_mps))
+        self._append(_Frame(key, self._t_s, self._t_ns, self._frame_ego_mps))
         self._smoothed_P = P[None].copy()
         self._cross_P = P[None].copy()
 
@@ -912,13 +925,17 @@ class FixedLagSmoother:
         values.insert(key, x_init)
         solver.update(graph, values, {key: t_s})
         window = self._window
-        window.append(_Frame(key, t_s, t_ns, 0.0 if self._ego is None else self._ego.current_mps))
+        self._append(_Frame(key, t_s, t_ns, 0.0 if self._ego is None else self._ego.current_mps))
+        # Older frames dropped with an earlier window cannot come back now.
+        self._dropped_unreported.clear()
         # The smoothers marginalise the keys stamped before (newest - lag); mirror that rule
         # with the same double arithmetic so that the oldest kept frame is known.
         cutoff_s = t_s - self.config.smoother.lag_s
         popped = 0
         while window[0].t_s < cutoff_s:
-            window.popleft()
+            # Only the oldest frame is ever reported: when the cutoff crosses two frames in
+            # one update, the second leaves unreported (`stats.smoothed_skipped`).
+            self._count_unreported(window.popleft())
             popped += 1
             self._window_full = True
         oldest = window[0]
@@ -961,6 +978,7 @@ class FixedLagSmoother:
                 rate_mps=float(xs[1]) + oldest.ego_mps,
                 variance_m2=float(Ps[0, 0]),
             )
+            self._reported_t_ns = oldest.t_ns
         return x, P, smoothed
 
     def _advance_covariances(
@@ -1034,31 +1052,31 @@ class FixedLagSmoother:
         return X(self._key)
 
     def _drop_window(self) -> None:
+        """Forget the solver and its window, counting the frames never reported as smoothed
+        (`stats.smoothed_skipped`)."""
         self._solver = None
+        for frame in self._window:
+            if self._count_unreported(frame):
+                self._dropped_unreported.add(frame.t_ns)
         self._window.clear()
         self._window_full = False
 
-    def _plausible(self, m: Measurement) -> Measurement:
-        """`m` without readings above MAX_READING_M (counted as invalid), as the EKF does."""
-        if m.has_keypoint and m.keypoint_m is not None and m.keypoint_m > MAX_READING_M:
-            self.stats.invalid_keypoints += 1
-            m = dataclasses.replace(m, keypoint_m=None)
-        if m.has_depth and m.depth_m is not None and m.depth_m > MAX_READING_M:
-            self.stats.invalid_depths += 1
-            m = dataclasses.replace(m, depth_m=None)
-        return m
+    def _count_unreported(self, frame: _Frame) -> bool:
+        """Count `frame`, leaving the window, in `stats.smoothed_skipped` unless it was
+        reported as smoothed; True when counted."""
+        reported = self._reported_t_ns
+        if reported is not None and frame.t_ns <= reported:
+            return False
+        self.stats.smoothed_skipped += 1
+        return True
 
-    def _dropped(self, t_ns: int) -> Estimate:
-        previous = self._last if self._last is not None else Estimate.uninitialized(t_ns)
-        return dataclasses.replace(
-            previous,
-            t_ns=t_ns,
-            dropped=True,
-            depth_used=False,
-            keypoint_used=False,
-            depth_gated=False,
-            smoothed=None,
-        )
+    def _append(self, frame: _Frame) -> None:
+        """Put `frame` in the window; a frame counted unreported when an earlier window was
+        dropped and now taken back (a rebuilt window) is uncounted."""
+        if frame.t_ns in self._dropped_unreported:
+            self._dropped_unreported.discard(frame.t_ns)
+            self.stats.smoothed_skipped -= 1
+        self._window.append(frame)
 
     def _estimate(
         self,

@@ -33,6 +33,10 @@ estimator:
     kind: proportional
     relative: 0.06
     floor_m: 0.05
+  # Used when --estimator ekf runs with this file: the strongest EKF reading in
+  # bench/results/accuracy.md (paper.yaml keeps the paper's own).
+  ekf:
+    variant: keypoint_measurement
   smoother:
     backend: incremental
     lag_s: 1.0

@@ -62,18 +62,27 @@ def test_without_the_switch_the_ego_velocity_is_ignored(kind: str) -> None:
     predicted = est.update(Measurement(t_ns=250 * MS, ego_velocity_mps=1.5))
     assert predicted.distance_m == pytest.approx(5.0, abs=1e-12)
     assert est.stats.ego_missing == 0
+    # With readings too: every estimate equals the one without any ego velocity.
+    a, b = create(ego_config(kind, use_ego=False)), create(ego_config(kind, use_ego=False))
+    for k, z in enumerate([5.0, 5.1, 5.3, 5.2]):
+        ea = a.update(Measurement(t_ns=k * 100 * MS, depth_m=z))
+        eb = b.update(Measurement(t_ns=k * 100 * MS, depth_m=z, ego_velocity_mps=2.0))
+        assert ea == eb
 
 
 @pytest.mark.parametrize("kind", EGO_KINDS)
 def test_missing_ego_velocity_is_held_and_counted(kind: str) -> None:
     est = create(ego_config(kind))
     est.update(Measurement(t_ns=0, depth_m=5.0, ego_velocity_mps=1.0))
-    # Missing at the end of the interval: the start's 1.0 m/s is held, 0.1 m.
+    # Missing at the end of the interval: the start's 1.0 m/s is held, 0.1 m; the reported
+    # rate v + u adds the same held 1.0 m/s (v = 0: no reading has moved it).
     a = est.update(Measurement(t_ns=100 * MS, ego_velocity_mps=None))
     assert a.distance_m == pytest.approx(5.1, abs=1e-12)
-    # Missing at both ends: no travel.
+    assert a.rate_mps == pytest.approx(1.0, abs=1e-12)
+    # Missing at both ends: no travel, and no ego velocity in the rate.
     b = est.update(Measurement(t_ns=200 * MS, ego_velocity_mps=math.nan))
     assert b.distance_m == pytest.approx(5.1, abs=1e-12)
+    assert b.rate_mps == pytest.approx(0.0, abs=1e-12)
     assert est.stats.ego_missing == 2
 
 
@@ -85,10 +94,17 @@ def test_ego_input_hand_values() -> None:
     assert ego.displacement_m(Measurement(t_ns=2, ego_velocity_mps=math.inf), 0.5) == pytest.approx(
         2.0
     )
-    assert ego.current_mps == 0.0 and stats.ego_missing == 1
+    # The missing end held the previous 4.0 m/s: the travel's velocity at this end.
+    assert ego.current_mps == 4.0 and stats.ego_missing == 1
+    # The next interval starts from the missing one: only its end, -1 m/s, is known.
     assert ego.displacement_m(Measurement(t_ns=3, ego_velocity_mps=-1.0), 0.5) == pytest.approx(
         -0.5
     )
+    assert ego.current_mps == -1.0
+    # Missing at both ends: no travel, and 0 m/s at this end.
+    ego.displacement_m(Measurement(t_ns=4, ego_velocity_mps=None), 0.5)
+    assert ego.displacement_m(Measurement(t_ns=5, ego_velocity_mps=None), 0.5) == 0.0
+    assert ego.current_mps == 0.0 and stats.ego_missing == 3
 
 
 def oscillating_drone_stream(seed: int, n: int) -> tuple[list[Measurement], np.ndarray]:

@@ -438,11 +438,3 @@ def test_unknown_variant_is_rejected() -> None:
         ),
     ):
         make_ekf("magic")
-
-
-def test_ego_velocity_is_ignored_for_now() -> None:
-    a, b = make_ekf(), make_ekf()
-    for k, z in enumerate([5.0, 5.1, 5.3]):
-        ea = a.update(Measurement(t_ns=k * 100 * MS, depth_m=z))
-        eb = b.update(Measurement(t_ns=k * 100 * MS, depth_m=z, ego_velocity_mps=2.0))
-        assert ea == eb

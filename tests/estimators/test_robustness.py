@@ -5,9 +5,11 @@ too far while the depth is right)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -20,10 +22,13 @@ from estimators.config import (
     GateConfig,
     KeypointCheckConfig,
     KeypointNoiseConfig,
+    ScaleConfig,
 )
 from estimators.gates import ChiSquareGate, LockoutRecovery, PaperDerivativeGate, make_gate
+from estimators.noise import depth_sigma_m
 from estimators.records import Measurement
 from estimators.registry import REGISTRY, create
+from estimators.scale import readings_config
 
 TENTH_S_NS = 100_000_000
 SIGMA_D = math.sqrt(0.018)  # the paper's depth noise, m
@@ -206,6 +211,101 @@ def test_reset_forgets_the_depth_history() -> None:
     assert guard.readings(frame(3, 9.0, 5.0)).keypoint_m == 9.0
     assert guard.readings(frame(4, 9.0, None)).keypoint_m == 9.0
     assert stats.keypoint_rejected == 0
+
+
+def test_with_the_scale_the_check_judges_the_calibrated_keypoint() -> None:
+    # The keypoint reads p / s; a person of scale 0.85 at 3 m reads 3 / 0.85 = 3.529412 m.
+    # Keypoint sigma 0.1 m, depth sigma sqrt(0.018) = 0.134164 m, k = 3, no hysteresis.
+    config = dataclasses.replace(
+        guard_config(), keypoint_noise=KeypointNoiseConfig(kind="constant", sigma_m=0.1)
+    )
+    stats = EstimatorStats()
+    guard = MeasurementGuard(config, stats)
+    for k in range(2):
+        guard.readings(frame(k, None, 3.0))  # two readings: the third depth has history
+    kp = 3.0 / 0.85
+    kept = Readings(kp, 0.1, 3.0, SIGMA_D)
+    dropped = Readings(None, None, 3.0, SIGMA_D)
+    # Raw (no scale, or s = 1 known exactly): |3.529412 - 3| = 0.529412 >
+    # 3 sqrt(0.1^2 + 0.018) = 0.501996: dropped.
+    assert guard.readings(frame(2, kp, 3.0)) == dropped
+    assert guard.readings(frame(3, kp, 3.0), keypoint_scale=(1.0, 0.0)) == dropped
+    # s = 0.9 known: s kp = 3.176471, |diff| = 0.176471 <= 3 sqrt(0.09^2 + 0.018) = 0.484665.
+    # The estimator still gets the raw keypoint and its sigma (its model is kp = p / s).
+    assert guard.readings(frame(4, kp, 3.0), keypoint_scale=(0.9, 0.0)) == kept
+    # s = 1 +- 0.1: sigma = hypot(1 * 0.1, 3.529412 * 0.1) = 0.366835, tolerance
+    # 3 sqrt(0.366835^2 + 0.018) = 1.171800 >= 0.529412: an unknown scale widens the check.
+    assert guard.readings(frame(5, kp, 3.0), keypoint_scale=(1.0, 0.1)) == kept
+    # s = 0.7 known: s kp = 2.470588, |diff| = 0.529412 > 3 sqrt(0.07^2 + 0.018) = 0.453981.
+    assert guard.readings(frame(6, kp, 3.0), keypoint_scale=(0.7, 0.0)) == dropped
+    assert stats.keypoint_rejected == 3
+
+
+def scaled_person_stream(seed: int, n: int, scale: float = 0.85) -> list[Measurement]:
+    """30 Hz, a person of scale `scale` walking p = 3.5 + 0.3 sin(0.5 t) m (within the scale's
+    teaching range): the keypoint reads p / scale with 2 % noise, the depth p with the
+    D435i's noise."""
+    rng = np.random.default_rng(seed)
+    noise = DepthNoiseConfig(kind="d435i")
+    out = []
+    for k in range(n):
+        t_ns = round(k * 1e9 / 30)
+        p = 3.5 + 0.3 * math.sin(0.5 * t_ns * 1e-9)
+        kp = p / scale * (1.0 + rng.normal(0.0, 0.02))
+        d = p + rng.normal(0.0, depth_sigma_m(noise, p, None))
+        out.append(Measurement(t_ns=t_ns, keypoint_m=float(kp), depth_m=float(d)))
+    return out
+
+
+def scaled_check_config(kind: str, scale: bool) -> EstimatorConfig:
+    """The check on, the keypoint as a reading with sigma 0.05 + 0.03 kp (the scale's own
+    `keypoint_relative`, used for the run without the scale too)."""
+    return EstimatorConfig(
+        kind=kind,
+        gate=GateConfig(kind="chi2"),
+        depth_noise=DepthNoiseConfig(kind="d435i"),
+        keypoint_noise=KeypointNoiseConfig(kind="proportional", relative=0.03),
+        ekf=EkfConfig(variant="keypoint_measurement"),
+        scale=ScaleConfig(enabled=scale),
+        keypoint_check=KeypointCheckConfig(enabled=True),
+    )
+
+
+@pytest.mark.parametrize("kind", sorted(REGISTRY))
+def test_the_check_keeps_the_keypoints_that_teach_a_persons_scale(kind: str) -> None:
+    ms = scaled_person_stream(seed=5, n=600)
+    estimator = create(scaled_check_config(kind, scale=True))
+    scales, rejected = [], []
+    for m in ms:
+        before = estimator.stats.keypoint_rejected
+        estimator.update(m)
+        rejected.append(estimator.stats.keypoint_rejected - before)
+        assert estimator.scale_estimate is not None
+        scales.append(estimator.scale_estimate[0])
+    # The scale converges within 2 % and stays there; the check then keeps the keypoints
+    # (measured: none rejected at all, both estimators). Judged raw, at sigma 0.05 + 0.03 kp
+    # the 18 % keypoint excess (0.62 m) exceeds 3 combined sigmas (0.53 m) and 598 of 600
+    # keypoints would be rejected, leaving s to the first two frames.
+    assert all(abs(s - 0.85) < 0.02 * 0.85 for s in scales[150:])
+    assert sum(rejected[150:]) <= 5
+    assert estimator.stats.keypoint_used >= 590
+
+
+@pytest.mark.parametrize("kind", sorted(REGISTRY))
+def test_without_the_scale_the_check_judges_the_raw_keypoint_as_before(kind: str) -> None:
+    # The same person with the scale off: the check compares the raw keypoint, exactly as a
+    # bare guard does, and drops nearly all of them (18 % too far is over 3 sigmas).
+    ms = scaled_person_stream(seed=5, n=600)
+    config = scaled_check_config(kind, scale=False)
+    estimator = create(config)
+    for m in ms:
+        estimator.update(m)
+    guard_stats = EstimatorStats()
+    guard = MeasurementGuard(readings_config(config), guard_stats)
+    kept = [guard.readings(m).keypoint_m is not None for m in ms]
+    assert estimator.stats.keypoint_rejected == guard_stats.keypoint_rejected
+    assert estimator.stats.keypoint_used == sum(kept)
+    assert guard_stats.keypoint_rejected > 590
 
 
 readings_strategy = st.lists(
@@ -392,6 +492,7 @@ def test_without_either_the_estimator_stays_locked_out(kind: str) -> None:
     # The keypoint dragged the estimate away; the correct depth is then gated out for good.
     assert estimates[-1].distance_m > 8.0
     assert sum(e.depth_gated for e in estimates[42:]) == 90
+    assert estimator.stats.gate_recoveries == 0
 
 
 @pytest.mark.parametrize("kind", sorted(REGISTRY))
@@ -404,6 +505,22 @@ def test_gate_recovery_reanchors_to_the_depth(kind: str) -> None:
     assert all(e.depth_gated for e in estimates[42:51])
     assert abs(estimates[-1].distance_m - 5.0) < 0.2
     assert sum(e.depth_used for e in estimates[-60:]) == 60
+
+
+@pytest.mark.parametrize("kind", sorted(REGISTRY))
+def test_the_estimators_count_the_gates_recoveries(kind: str) -> None:
+    # One lock-out, ended once: the 10th consistent rejected depth reading (frame 51).
+    estimator = create(lockout_config(kind, check=False, recover=True))
+    counts = []
+    for m in lockout_stream():
+        estimator.update(m)
+        counts.append(estimator.stats.gate_recoveries)
+    assert counts[50] == 0 and counts[51] == 1 and counts[-1] == 1
+    # The counter is kept over a reset and counts the next lock-out too.
+    estimator.reset()
+    for m in lockout_stream():
+        estimator.update(m)
+    assert estimator.stats.gate_recoveries == 2
 
 
 @pytest.mark.parametrize("kind", sorted(REGISTRY))

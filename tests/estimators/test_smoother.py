@@ -486,6 +486,68 @@ def test_smoothed_stamp_is_the_oldest_in_the_window_about_t_minus_lag(lag_s: flo
         assert est.smoothed.variance_m2 < est.variance_m2  # more readings than online
 
 
+def test_frames_marginalised_without_a_smoothed_report_are_counted_by_hand() -> None:
+    # lag 0.25 s, frames at 0, 0.1, 0.2, 0.3, 0.5 s. At 0.3 s the cutoff 0.05 s drops frame 0,
+    # never reported (the window never spanned the lag), and 0.1 s is reported; at 0.5 s the
+    # cutoff 0.25 s drops 0.1 s (reported) and 0.2 s (never reported), and 0.3 s is reported.
+    smoother = make_smoother(lag_s=0.25)
+    reports = []
+    for t_ms in (0, 100, 200, 300, 500):
+        est = smoother.update(Measurement(t_ns=t_ms * 1_000_000, depth_m=4.0))
+        reports.append(None if est.smoothed is None else est.smoothed.t_ns // 1_000_000)
+    assert reports == [None, None, None, 100, 300]
+    assert smoother.window_stamps_ns == [300_000_000, 500_000_000]
+    assert smoother.stats.smoothed_skipped == 2
+
+
+def accounted_skips(smoother: FixedLagSmoother, ms: list[Measurement]) -> tuple[int, int]:
+    """Run `ms`; return (stats.smoothed_skipped, the frames that entered a window, minus the
+    frames ever reported as smoothed, minus those still in the window unreported)."""
+    reported: set[int] = set()
+    entered: set[int] = set()
+    for m in ms:
+        est = smoother.update(m)
+        if est.smoothed is not None:
+            reported.add(est.smoothed.t_ns)
+        if m.t_ns in smoother.window_stamps_ns:
+            entered.add(m.t_ns)  # not while coasting without a window
+    pending = set(smoother.window_stamps_ns) - reported
+    return smoother.stats.smoothed_skipped, len(entered) - len(reported) - len(pending)
+
+
+@pytest.mark.parametrize(("lag_s", "count"), [(0.5, 32), (1.0, 48)])
+def test_30hz_integer_stamps_sometimes_cross_two_frames_and_are_counted(
+    lag_s: float, count: int
+) -> None:
+    # t = round(k 1e9 / 30) ns: the cutoff t_k - lag lands 1 ns either side of a frame, so
+    # now and then one update marginalises two frames and one is never reported.
+    rng = np.random.default_rng(3)
+    ms = [
+        Measurement(t_ns=round(k * 1e9 / 30), depth_m=float(4.0 + rng.normal(0.0, 0.05)))
+        for k in range(600)
+    ]
+    smoother = make_smoother(lag_s=lag_s)
+    skipped, expected = accounted_skips(smoother, ms)
+    assert skipped == expected
+    # Some, not most: 32 of 600 frames at a 0.5 s lag, 48 at 1 s (deterministic stamps).
+    assert skipped == count
+    assert smoother.track_restarts == 0 and smoother.stats.solver_recoveries == 0
+
+
+def test_a_window_dropped_after_a_long_gap_counts_its_unreported_frames() -> None:
+    ms = gap_stream(150)  # 1 s of readings, 5 s without, 1 s of readings: FRAME_NS apart
+    smoother = make_smoother(max_gap_s=2.0)
+    skipped, expected = accounted_skips(smoother, ms)
+    assert smoother.track_restarts == 1
+    assert skipped == expected
+    # Frame 0 leaves unreported at frame 31 (30 frames span 0.99999999 s, under the lag);
+    # the window dropped when the gap passes 2 s (frame 90) holds 31 frames (1 s of them,
+    # both ends kept), of which only the oldest has been reported: 1 + 30.
+    assert skipped == 31
+    without_gap = make_smoother(max_gap_s=10.0)
+    assert accounted_skips(without_gap, ms)[0] == 1
+
+
 # --- stamps, first frame, config ----------------------------------------------------------
 
 
