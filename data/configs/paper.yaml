@@ -18,7 +18,11 @@ estimator:
     relative: 0.06
     floor_m: 0.05
   ekf:
-    variant: keypoint_replaces_prediction
+    # Algorithm 3 as printed (the keypoint only initialises). Of the four readings of the
+    # keypoint's role, this one reproduces the paper's claims in bench/results/accuracy.md
+    # (fused beats keypoint and depth alone on RMSE in the discrete and lateral scenarios)
+    # and is the strongest EKF there; the others stay selectable (docs/paper-mapping.md).
+    variant: constant_velocity
     q_p_m2: 0.02
     q_v_m2ps2: 0.8
     q_per_second: false
