@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["CameraIntrinsics", "D435I_COLOR_1280x720", "D435I_COLOR_640x480"]
+__all__ = ["CameraIntrinsics", "D435I_COLOR_640x480", "D435I_COLOR_1280x720"]
 
 
 @dataclass(frozen=True)

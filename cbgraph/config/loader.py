@@ -87,7 +87,7 @@ def _convert(hint: Any, value: Any, *, source: str, key: str) -> Any:
         if not isinstance(value, list | tuple):
             raise ConfigError(f"{where}: expected a list, got {type(value).__name__}")
         item = args[0] if args else Any
-        if len(args) == 2 and args[1] is Ellipsis or len(args) <= 1:
+        if (len(args) == 2 and args[1] is Ellipsis) or len(args) <= 1:
             return tuple(_convert(item, v, source=source, key=f"{key}[{i}]") for i, v in enumerate(value))
         if len(args) != len(value):
             raise ConfigError(f"{where}: expected {len(args)} items, got {len(value)}")

@@ -12,7 +12,6 @@ from types import ModuleType
 import pytest
 
 
-
 def _load_helpers() -> ModuleType:
     spec = importlib.util.spec_from_file_location(
         "online_test_helpers", Path(__file__).with_name("helpers.py")
