@@ -35,6 +35,14 @@ from cbgraph.sim.scenarios import Trajectory
 ESTIMATORS = ("ekf", "smoother", "truth")
 
 
+def _shown(path: str) -> str:
+    """A config path relative to the repository where it lies inside it."""
+    from cbgraph.paths import REPO_ROOT
+
+    p = Path(path).resolve()
+    return str(p.relative_to(REPO_ROOT)) if p.is_relative_to(REPO_ROOT) else path
+
+
 def _check(config) -> None:  # type: ignore[no-untyped-def]
     """Correctness first: the oracle loop settles on a still person, and runs repeat by seed."""
     n = 20 * 30 + 1
@@ -86,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         "",
         f"Command: `{command}`",
         "",
-        f"Config: `{config.source_file}`; {args.seeds} seeds (0..{args.seeds - 1}) per "
+        f"Config: `{_shown(config.source_file)}`; {args.seeds} seeds (0..{args.seeds - 1}) per "
         f"scenario and estimator; set point {config.control.setpoint_m:g} m, minimum distance "
         f"{config.control.min_distance_m:g} m, {config.sim.rate_hz:g} Hz, drone velocity time "
         f"constant {config.control.drone.velocity_time_constant_s:g} s. `truth` is an oracle "

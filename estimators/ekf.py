@@ -347,7 +347,7 @@ class PaperEkf:
                 )
                 self.stats.keypoint_used += 1
                 self._state3 = x
-                return _estimate3(t_ns, x, False, True, False)
+                return _estimate(t_ns, x, False, True, False)
             else:
                 return Estimate.uninitialized(t_ns)
         else:
@@ -382,7 +382,7 @@ class PaperEkf:
         self.stats.depth_used += depth_used
         self.stats.keypoint_used += keypoint_used
         self._state3 = x
-        return _estimate3(t_ns, x, depth_used, keypoint_used, depth_gated)
+        return _estimate(t_ns, x, depth_used, keypoint_used, depth_gated)
 
 
 class _State3(NamedTuple):
@@ -462,23 +462,10 @@ def _correct3(
     return out
 
 
-def _estimate3(
-    t_ns: int, x: _State3, depth_used: bool, keypoint_used: bool, depth_gated: bool
-) -> Estimate:
-    return Estimate(
-        t_ns=t_ns,
-        distance_m=x.p,
-        rate_mps=x.v,
-        variance_m2=x.Ppp,
-        depth_used=depth_used,
-        keypoint_used=keypoint_used,
-        depth_gated=depth_gated,
-    )
-
-
 def _estimate(
-    t_ns: int, s: _State, depth_used: bool, keypoint_used: bool, depth_gated: bool
+    t_ns: int, s: _State | _State3, depth_used: bool, keypoint_used: bool, depth_gated: bool
 ) -> Estimate:
+    """The estimate of a 2- or 3-state EKF (both carry p, v and Ppp)."""
     return Estimate(
         t_ns=t_ns,
         distance_m=s.p,
