@@ -2,9 +2,18 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
-__all__ = ["CameraIntrinsics", "D435I_COLOR_640x480", "D435I_COLOR_1280x720"]
+__all__ = [
+    "FOCAL_LENGTH_RANGE_PX",
+    "CameraIntrinsics",
+    "D435I_COLOR_640x480",
+    "D435I_COLOR_1280x720",
+]
+
+# Focal lengths of real cameras, pixels: a fisheye at 64 px wide to a telephoto at 8K.
+FOCAL_LENGTH_RANGE_PX = (1.0, 1.0e5)
 
 
 @dataclass(frozen=True)
@@ -21,8 +30,16 @@ class CameraIntrinsics:
     def __post_init__(self) -> None:
         if self.width_px <= 0 or self.height_px <= 0:
             raise ValueError(f"image size must be positive, got {self.width_px}x{self.height_px}")
-        if self.fx_px <= 0 or self.fy_px <= 0:
-            raise ValueError(f"focal lengths must be positive, got {self.fx_px}, {self.fy_px}")
+        lo, hi = FOCAL_LENGTH_RANGE_PX
+        if not all(lo <= f <= hi for f in (self.fx_px, self.fy_px)):
+            # NaN fails too. Beyond the range no lens exists, and the distances it would give
+            # (fx * L / x) overflow or vanish in the estimators and the bag writer.
+            raise ValueError(
+                f"focal lengths must be numbers in [{lo:g}, {hi:g}] px, "
+                f"got {self.fx_px}, {self.fy_px}"
+            )
+        if not (math.isfinite(self.cx_px) and math.isfinite(self.cy_px)):
+            raise ValueError(f"principal point must be finite, got {self.cx_px}, {self.cy_px}")
 
 
 # DESIGN.md's RealSense D435i colour facts.

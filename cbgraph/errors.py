@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["CbgraphError", "ConfigError", "InputError"]
+__all__ = ["CbgraphError", "ConfigError", "InputError", "Interrupted"]
 
 
 class CbgraphError(Exception):
@@ -15,3 +15,15 @@ class ConfigError(CbgraphError, ValueError):
 
 class InputError(CbgraphError, ValueError):
     """An input file or stream that cannot be used; the message says which and why."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM arrived: raised in the main thread so that every `finally` closes
+    its writers (bags, CSVs) and writes its summary before the command exits 128 + signum.
+    A KeyboardInterrupt, so code that handles Ctrl-C handles SIGTERM the same way."""
+
+    def __init__(self, signum: int) -> None:
+        import signal
+
+        self.signum = int(signum)
+        super().__init__(signal.Signals(self.signum).name)

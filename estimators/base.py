@@ -12,21 +12,39 @@ from typing import NamedTuple, Protocol, runtime_checkable
 from estimators.config import EstimatorConfig, KeypointCheckConfig
 from estimators.errors import StampError
 from estimators.noise import depth_sigma_m, keypoint_sigma_m
-from estimators.records import Estimate, Measurement
+from estimators.records import Estimate, Measurement, SmoothedEstimate
 
 __all__ = [
+    "MAX_EGO_MPS",
     "MAX_READING_M",
+    "MAX_SIGMA_M",
+    "MIN_READING_M",
+    "MIN_SIGMA_M",
     "DepthHistory",
     "Estimator",
     "EstimatorStats",
     "MeasurementGuard",
     "Readings",
+    "credible",
+    "credible_smoothed",
     "dropped_estimate",
 ]
 
 # Readings beyond this are arithmetic accidents, not camera or model outputs; they are counted
 # as invalid so that the state (and F x over a long gap) cannot overflow to inf or NaN.
 MAX_READING_M = 1.0e6
+# Nor is a person a centimetre from the lens: a reading below this is refused the same way.
+MIN_READING_M = 0.01
+# A reading's sigma (given with it or from the noise model) outside [MIN_SIGMA_M, MAX_SIGMA_M]
+# is refused the same way: no camera or model measures a person to a tenth of a millimetre,
+# a reading a thousand kilometres wide says nothing, and either end would overflow or divide
+# by zero in the solvers (1 / sigma^2 past about 1e-154, sigma^2 past about 1e154).
+MIN_SIGMA_M = 1.0e-4
+MAX_SIGMA_M = 1.0e6
+# The drone's own speed along the camera axis beyond this (360 km/h) is a unit or parsing
+# error, not a flight: refused and counted (`stats.ego_implausible`), the frame taken as one
+# without an ego velocity.
+MAX_EGO_MPS = 100.0
 
 
 @runtime_checkable
@@ -69,9 +87,11 @@ class EstimatorStats:
     # `use_ego_velocity` frames without a usable ego velocity: the other end of the interval's
     # velocity is held for it (0 when that one is missing too), see `EgoInput`.
     ego_missing: int = 0
+    ego_implausible: int = 0  # of those, a velocity given but beyond MAX_EGO_MPS
     keypoint_rejected: int = 0  # keypoints dropped by `keypoint_check` (depth disagreed)
     gate_recoveries: int = 0  # lock-outs ended by the gate's recovery (`gate.recover`)
     smoothed_skipped: int = 0  # smoother frames never reported as smoothed (see above)
+    incredible_states: int = 0  # tracks forgotten for a state that left `credible`
 
 
 class Readings(NamedTuple):
@@ -150,7 +170,8 @@ class MeasurementGuard:
     first), raises `StampError` for a duplicate or backwards stamp, or returns `DROP` when
     the config says `on_bad_stamp: drop` (counted in `stats.dropped_stamps`).
 
-    `readings` drops readings above `MAX_READING_M` (`plausible`), applies the noise models
+    `readings` drops readings above `MAX_READING_M` (`plausible`), applies the noise models,
+    drops a reading whose sigma lies outside [MIN_SIGMA_M, MAX_SIGMA_M] (counted as invalid)
     and, with `keypoint_check.enabled`, drops a keypoint that disagrees with a depth reading
     which follows its own recent history (counted in `stats.keypoint_rejected`). With the
     person's scale estimated (`scale.enabled`) the keypoint reads p / s, so the estimator
@@ -187,20 +208,19 @@ class MeasurementGuard:
                 self.stats.dropped_stamps += 1
                 return self.DROP
             kind = "duplicate" if t_ns == last else "backwards"
-            raise StampError(
-                f"{kind} stamp: {t_ns} ns is not after the previous stamp {last} ns"
-            )
+            raise StampError(f"{kind} stamp: {t_ns} ns is not after the previous stamp {last} ns")
         self.last_t_ns = t_ns
         return None if last is None else (t_ns - last) * 1e-9
 
     def plausible(self, measurement: Measurement) -> Measurement:
-        """`measurement` without readings above MAX_READING_M (counted as invalid), before the
-        noise models see them (a float's `**` raises OverflowError past about 1e154)."""
+        """`measurement` without readings outside [MIN_READING_M, MAX_READING_M] (counted as
+        invalid), before the noise models see them (a float's `**` raises OverflowError past
+        about 1e154; a reading of 1e-160 m would let the state cross zero)."""
         m = measurement
-        if m.keypoint_m is not None and m.keypoint_m > MAX_READING_M and m.has_keypoint:
+        if m.has_keypoint and not _plausible_reading(m.keypoint_m):
             self.stats.invalid_keypoints += 1
             m = dataclasses.replace(m, keypoint_m=None)
-        if m.depth_m is not None and m.depth_m > MAX_READING_M and m.has_depth:
+        if m.has_depth and not _plausible_reading(m.depth_m):
             self.stats.invalid_depths += 1
             m = dataclasses.replace(m, depth_m=None)
         return m
@@ -217,9 +237,12 @@ class MeasurementGuard:
         kp_sigma: float | None = None
         if measurement.has_keypoint:
             assert keypoint_m is not None
-            kp_sigma = keypoint_sigma_m(
-                cfg.keypoint_noise, keypoint_m, measurement.keypoint_sigma_m
+            kp_sigma = _plausible_sigma(
+                keypoint_sigma_m(cfg.keypoint_noise, keypoint_m, measurement.keypoint_sigma_m)
             )
+            if kp_sigma is None:
+                self.stats.invalid_keypoints += 1
+                keypoint_m = None
         else:
             if keypoint_m is not None:
                 self.stats.invalid_keypoints += 1
@@ -228,7 +251,12 @@ class MeasurementGuard:
         d_sigma: float | None = None
         if measurement.has_depth:
             assert depth_m is not None
-            d_sigma = depth_sigma_m(cfg.depth_noise, depth_m, measurement.depth_sigma_m)
+            d_sigma = _plausible_sigma(
+                depth_sigma_m(cfg.depth_noise, depth_m, measurement.depth_sigma_m)
+            )
+            if d_sigma is None:
+                self.stats.invalid_depths += 1
+                depth_m = None
         else:
             if depth_m is not None:
                 self.stats.invalid_depths += 1
@@ -284,11 +312,48 @@ class MeasurementGuard:
         self._dropping = abs(keypoint_m - reference_m) > tolerance_m
         return self._dropping
 
-    def reset(self) -> None:
-        self.last_t_ns = None
+    def reset(self, *, keep_stamp: bool = False) -> None:
+        """Forget the depth history and, unless `keep_stamp`, the last admitted stamp."""
+        if not keep_stamp:
+            self.last_t_ns = None
         if self._depth_history is not None:
             self._depth_history.clear()
         self._dropping = False
+
+
+def _plausible_reading(value_m: float | None) -> bool:
+    return value_m is not None and MIN_READING_M <= value_m <= MAX_READING_M
+
+
+def credible(estimate: Estimate) -> bool:
+    """An initialised estimate the estimators may report: a finite distance >= 0 with a
+    finite positive variance and a finite rate. An estimator whose state leaves this (a
+    prediction carried through zero after hostile readings) forgets the track and reports
+    it uninitialised, counted in `stats.incredible_states`: a number it cannot stand behind
+    is not reported."""
+    return (
+        math.isfinite(estimate.distance_m)
+        and estimate.distance_m >= 0.0
+        and math.isfinite(estimate.rate_mps)
+        and math.isfinite(estimate.variance_m2)
+        and estimate.variance_m2 > 0.0
+    )
+
+
+def credible_smoothed(smoothed: SmoothedEstimate) -> bool:
+    """`credible` for a smoother's value of an earlier frame (one that fails is not
+    reported, and counted in `stats.smoothed_skipped`)."""
+    return (
+        math.isfinite(smoothed.distance_m)
+        and smoothed.distance_m >= 0.0
+        and math.isfinite(smoothed.variance_m2)
+        and smoothed.variance_m2 > 0.0
+    )
+
+
+def _plausible_sigma(sigma_m: float) -> float | None:
+    """`sigma_m` if it lies in [MIN_SIGMA_M, MAX_SIGMA_M] (NaN does not), else None."""
+    return sigma_m if MIN_SIGMA_M <= sigma_m <= MAX_SIGMA_M else None
 
 
 def dropped_estimate(previous: Estimate | None, t_ns: int) -> Estimate:

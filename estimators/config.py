@@ -10,6 +10,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
+from estimators.bounds import bounded
+
 __all__ = [
     "DepthNoiseConfig",
     "EkfConfig",
@@ -44,12 +46,12 @@ class GateConfig:
     """
 
     kind: GateKind = "chi2"
-    paper_factor: float = 1.25
-    paper_window: int = 10
-    chi2_threshold: float = 9.0  # 3 sigma for one degree of freedom
+    paper_factor: float = bounded(1.25, gt=0, le=1e3)
+    paper_window: int = bounded(10, ge=1, le=10_000)
+    chi2_threshold: float = bounded(9.0, gt=0, le=1e6)  # 3 sigma for one degree of freedom
     recover: bool = False
-    recover_after: int = 10  # frames: 1/3 s at 30 Hz
-    recover_tolerance_sigma: float = 3.0
+    recover_after: int = bounded(10, ge=3, le=100_000)  # frames: 1/3 s at 30 Hz
+    recover_tolerance_sigma: float = bounded(3.0, gt=0, le=1e3)
 
     def __post_init__(self) -> None:
         if isinstance(self.recover_after, bool) or self.recover_after < 3:
@@ -70,11 +72,11 @@ class DepthNoiseConfig:
     """
 
     kind: Literal["paper", "d435i"] = "paper"
-    paper_variance_m2: float = 0.018
-    subpixel_px: float = 0.08
-    fx_px: float = 645.0
-    baseline_m: float = 0.050
-    floor_m: float = 0.02
+    paper_variance_m2: float = bounded(0.018, gt=0, le=100)
+    subpixel_px: float = bounded(0.08, gt=0, le=10)
+    fx_px: float = bounded(645.0, ge=1, le=1e5)
+    baseline_m: float = bounded(0.050, gt=0, le=10)
+    floor_m: float = bounded(0.02, gt=0, le=100)
 
 
 @dataclass(frozen=True)
@@ -85,9 +87,9 @@ class KeypointNoiseConfig:
     """
 
     kind: Literal["constant", "proportional"] = "proportional"
-    sigma_m: float = 0.2
-    relative: float = 0.06
-    floor_m: float = 0.05
+    sigma_m: float = bounded(0.2, gt=0, le=100)
+    relative: float = bounded(0.06, ge=0, le=10)
+    floor_m: float = bounded(0.05, gt=0, le=100)
 
 
 @dataclass(frozen=True)
@@ -111,13 +113,15 @@ class KeypointCheckConfig:
     """
 
     enabled: bool = False
-    k_sigma: float = 3.0
-    history: int = 6  # valid depth readings kept: 0.2 s at 30 Hz without holes
-    min_agree: int = 2
-    history_s: float = 2.0
-    max_rate_mps: float = 6.0  # relative speed allowed between two depth readings
-    hold_s: float = 2.0
-    release_k_sigma: float = 1.5
+    k_sigma: float = bounded(3.0, gt=0, le=1e3)
+    # valid depth readings kept: 0.2 s at 30 Hz without holes
+    history: int = bounded(6, ge=1, le=10_000)
+    min_agree: int = bounded(2, ge=1, le=10_000)
+    history_s: float = bounded(2.0, gt=0, le=3600)
+    # relative speed allowed between two depth readings
+    max_rate_mps: float = bounded(6.0, ge=0, le=1e3)
+    hold_s: float = bounded(2.0, ge=0, le=3600)
+    release_k_sigma: float = bounded(1.5, gt=0, le=1e3)
 
     def __post_init__(self) -> None:
         for name in ("k_sigma", "history_s"):
@@ -159,11 +163,11 @@ class EkfConfig:
     """
 
     variant: EkfVariant = "keypoint_replaces_prediction"
-    q_p_m2: float = 0.02
-    q_v_m2ps2: float = 0.8
+    q_p_m2: float = bounded(0.02, ge=0, le=1e4)
+    q_v_m2ps2: float = bounded(0.8, ge=0, le=1e4)
     q_per_second: bool = False
-    initial_variance_m2: float = 1.0
-    initial_rate_variance_m2ps2: float = 1.0
+    initial_variance_m2: float = bounded(1.0, gt=0, le=1e6)
+    initial_rate_variance_m2ps2: float = bounded(1.0, gt=0, le=1e6)
 
 
 @dataclass(frozen=True)
@@ -178,12 +182,12 @@ class SmootherConfig:
     """
 
     backend: Literal["incremental", "batch"] = "incremental"
-    lag_s: float = 1.0
+    lag_s: float = bounded(1.0, gt=0, le=60)
     robust: Literal["huber", "cauchy", "tukey", "none"] = "huber"
-    robust_threshold: float = 1.345
-    accel_sigma_mps2: float = 1.0
-    initial_rate_sigma_mps: float = 1.0
-    max_gap_s: float = 2.0
+    robust_threshold: float = bounded(1.345, gt=0, le=1e3)
+    accel_sigma_mps2: float = bounded(1.0, gt=0, le=1e3)
+    initial_rate_sigma_mps: float = bounded(1.0, gt=0, le=1e3)
+    max_gap_s: float = bounded(2.0, gt=0, le=3600)
 
 
 @dataclass(frozen=True)
@@ -209,12 +213,12 @@ class ScaleConfig:
     """
 
     enabled: bool = False
-    initial: float = 1.0
-    initial_sigma: float = 0.1
-    random_walk_sigma_per_sqrt_s: float = 0.0005
-    teach_max_depth_m: float = 4.0
+    initial: float = bounded(1.0, gt=0, le=10)
+    initial_sigma: float = bounded(0.1, gt=0, le=10)
+    random_walk_sigma_per_sqrt_s: float = bounded(0.0005, ge=0, le=10)
+    teach_max_depth_m: float = bounded(4.0, ge=0, le=math.inf)
     reset: Literal["new_track", "never"] = "new_track"
-    keypoint_relative: float | None = 0.03
+    keypoint_relative: float | None = bounded(0.03, ge=0, le=10)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.initial) and self.initial > 0):
@@ -225,9 +229,7 @@ class ScaleConfig:
             )
         rw = self.random_walk_sigma_per_sqrt_s
         if not (math.isfinite(rw) and rw >= 0):
-            raise ValueError(
-                f"scale.random_walk_sigma_per_sqrt_s must be a number >= 0, got {rw}"
-            )
+            raise ValueError(f"scale.random_walk_sigma_per_sqrt_s must be a number >= 0, got {rw}")
         if math.isnan(self.teach_max_depth_m):
             raise ValueError("scale.teach_max_depth_m must be a number, got nan")
         rel = self.keypoint_relative

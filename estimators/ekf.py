@@ -60,6 +60,7 @@ from estimators.base import (
     EstimatorStats,
     MeasurementGuard,
     Readings,
+    credible,
     dropped_estimate,
 )
 from estimators.config import EkfVariant, EstimatorConfig
@@ -172,6 +173,11 @@ class PaperEkf:
     def reset(self) -> None:
         """Forget the state, the gate's history and the stamps (the counters are kept)."""
         self._guard.reset()
+        self._forget()
+
+    def _forget(self) -> None:
+        """Forget the state and the gate's history, not the stamps."""
+        self._guard.reset(keep_stamp=True)
         self._gate.reset()
         self._state = None
         self._state3 = None
@@ -213,6 +219,10 @@ class PaperEkf:
             estimate = dataclasses.replace(
                 estimate, rate_mps=estimate.rate_mps + self._ego.current_mps
             )
+        if estimate.initialized and not credible(estimate):
+            self.stats.incredible_states += 1
+            self._forget()
+            estimate = Estimate.uninitialized(t_ns)
         self._previous_keypoint_m = readings.keypoint_m
         self._last = estimate
         return estimate
@@ -342,7 +352,14 @@ class PaperEkf:
                 kp = r.keypoint_m
                 # p0 = s0 kp: Var p0 = P0_pp + kp^2 Var s, Cov(p0, s) = kp Var s.
                 x = _State3(
-                    s0 * kp, 0.0, s0, P0_pp + kp * kp * var_s0, 0.0, kp * var_s0, P0_vv, 0.0,
+                    s0 * kp,
+                    0.0,
+                    s0,
+                    P0_pp + kp * kp * var_s0,
+                    0.0,
+                    kp * var_s0,
+                    P0_vv,
+                    0.0,
                     var_s0,
                 )
                 self.stats.keypoint_used += 1

@@ -223,8 +223,7 @@ def _consistent(samples: deque[_Sample], tolerance_sigma: float) -> bool:
     t0 = samples[0][0]
     a, b = _line_fit(samples, t0)
     return all(
-        abs(d - (a + b * (t - t0) * 1e-9)) <= tolerance_sigma * math.sqrt(S)
-        for t, d, S in samples
+        abs(d - (a + b * (t - t0) * 1e-9)) <= tolerance_sigma * math.sqrt(S) for t, d, S in samples
     )
 
 

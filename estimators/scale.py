@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from estimators.base import EstimatorStats
+from estimators.base import MAX_EGO_MPS, EstimatorStats
 from estimators.config import EstimatorConfig, ScaleConfig
 from estimators.records import Measurement
 
@@ -81,7 +81,8 @@ class EgoInput:
     interval that ends at `m`: the trapezoid of the velocities at both ends (the exact
     travel under a linear velocity change, and u * dt for a constant one); with only one end
     known, that one held; with neither, 0. A missing or non-finite velocity is counted in
-    `stats.ego_missing`. `current_mps` is the velocity that travel used for the interval's
+    `stats.ego_missing`; one beyond MAX_EGO_MPS is taken as missing and also counted in
+    `stats.ego_implausible`. `current_mps` is the velocity that travel used for the interval's
     end at `m`: this frame's, the previous frame's where this one is missing (held), 0 where
     both are; the estimators report the distance's rate v + `current_mps`, so the rate
     agrees with the prediction.
@@ -95,6 +96,9 @@ class EgoInput:
     def observe(self, m: Measurement) -> float | None:
         """The usable velocity of `m` (m/s), None (counted) when it is missing."""
         u = m.ego_velocity_mps
+        if u is not None and math.isfinite(u) and abs(u) > MAX_EGO_MPS:
+            self.stats.ego_implausible += 1
+            u = None
         if u is None or not math.isfinite(u):
             self.stats.ego_missing += 1
             return None

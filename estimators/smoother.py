@@ -81,7 +81,14 @@ import numpy as np
 from gtsam.symbol_shorthand import X
 from numpy.typing import NDArray
 
-from estimators.base import EstimatorStats, MeasurementGuard, Readings, dropped_estimate
+from estimators.base import (
+    EstimatorStats,
+    MeasurementGuard,
+    Readings,
+    credible,
+    credible_smoothed,
+    dropped_estimate,
+)
 from estimators.config import EstimatorConfig
 from estimators.gates import Gate, make_gate
 from estimators.records import Estimate, Measurement, SmoothedEstimate
@@ -392,6 +399,11 @@ class FixedLagSmoother:
     def reset(self) -> None:
         """Forget the state, the window, the gate's history and the stamps (counters kept)."""
         self._guard.reset()
+        self._forget()
+
+    def _forget(self) -> None:
+        """Forget the state, the window and the gate's history, not the stamps."""
+        self._guard.reset(keep_stamp=True)
         self._gate.reset()
         self._drop_window()
         self._reported_t_ns = None
@@ -455,6 +467,14 @@ class FixedLagSmoother:
             self._frame_ego_mps = ego.current_mps
             # The state's rate is the person's own; the estimate reports the distance's.
             estimate = dataclasses.replace(estimate, rate_mps=estimate.rate_mps + ego.current_mps)
+        if not credible(estimate):
+            self.stats.incredible_states += 1
+            self._forget()
+            return Estimate.uninitialized(t_ns)
+        smoothed = estimate.smoothed
+        if smoothed is not None and not credible_smoothed(smoothed):
+            self.stats.smoothed_skipped += 1
+            estimate = dataclasses.replace(estimate, smoothed=None)
         self._last = estimate
         return estimate
 

@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import math
 from pathlib import Path
 from typing import Any
+
+from cbgraph.cli.options import add_config_option
 
 __all__ = ["read_pairs", "register", "run"]
 
@@ -22,9 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--model", choices=("pinhole", "paper"), required=True)
     p.add_argument("--output", type=Path, required=True, help="YAML to write (frontend.monocular)")
     p.add_argument("--fx", type=float, default=None, help="focal length of the pairs, px")
-    p.add_argument(
-        "--config", type=Path, default=None, help="base config (default: data/configs/default.yaml)"
-    )
+    add_config_option(p, "base config")
     p.set_defaults(func=run)
 
 
@@ -33,7 +34,7 @@ def read_pairs(path: Path) -> tuple[list[float], list[float], list[float] | None
     from cbgraph.errors import InputError
 
     try:
-        handle = open(path, newline="", encoding="utf-8")
+        handle = open(path, newline="", encoding="utf-8")  # noqa: SIM115 (closed by `with` below)
     except OSError as exc:
         raise InputError(f"{path}: cannot read: {exc.strerror or exc}") from exc
     with handle:
@@ -69,11 +70,14 @@ def read_pairs(path: Path) -> tuple[list[float], list[float], list[float] | None
 def run(args: argparse.Namespace) -> int:
     import yaml
 
-    from cbgraph.config import load_config
+    from cbgraph.config import EXTENDS_KEY, load_config
     from cbgraph.errors import InputError
     from cbgraph.frontend.monocular import fit_paper, fit_pinhole
+    from cbgraph.io.atomic import write_text_atomic
+    from cbgraph.paths import CONFIG_DIR
 
-    base = load_config(args.config).frontend.monocular
+    base_config = load_config(args.config)
+    base = base_config.frontend.monocular
     sh, dist, fx_col = read_pairs(args.input)
     section: dict[str, Any]
     if args.model == "pinhole":
@@ -81,7 +85,9 @@ def run(args: argparse.Namespace) -> int:
         if fx is None:
             raise InputError(f"{args.input}: the pinhole fit needs --fx or an fx_px column")
         fit = fit_pinhole(sh, dist, fx, base.pinhole)
-        section = {"kind": "pinhole", "pinhole": {"sh_length_m": round(fit.config.sh_length_m, 5)}}
+        pinhole = dataclasses.asdict(fit.config)
+        pinhole["sh_length_m"] = round(fit.config.sh_length_m, 5)
+        section = {"kind": "pinhole", "pinhole": pinhole}
         print(
             f"pinhole: sh_length_m = {fit.config.sh_length_m:.4f} m from {fit.n} pairs, "
             f"residual RMS {fit.rms_m:.3f} m"
@@ -89,14 +95,9 @@ def run(args: argparse.Namespace) -> int:
     else:
         pfit = fit_paper(sh, dist, base.paper, fx_px=args.fx)
         c = pfit.config
-        section = {
-            "kind": "paper",
-            "paper": {
-                "low": {"a": c.low.a, "b": c.low.b, "c": c.low.c},
-                "high": {"a": c.high.a, "b": c.high.b, "c": c.high.c},
-                "split_px": c.split_px,
-            },
-        }
+        # Every key of the fitted model (reference_fx_px and the sigmas too), so that the
+        # file means the same whatever the config it extends says.
+        section = {"kind": "paper", "paper": dataclasses.asdict(c)}
         kept = (
             f"; kept the base {' and '.join(pfit.kept)} branch (fewer than 4 pairs)"
             if pfit.kept
@@ -106,10 +107,13 @@ def run(args: argparse.Namespace) -> int:
             f"paper: low {c.low}, high {c.high} from {pfit.n} pairs, residual RMS "
             f"{pfit.rms_m:.3f} m{kept}"
         )
-    args.output.parent.mkdir(parents=True, exist_ok=True)
+    # The written file builds on the config it was fitted from, by shipped name or path.
+    base_file = Path(base_config.source_file).resolve()
+    shipped = base_file.parent == CONFIG_DIR.resolve()
+    extends = base_file.stem if shipped else str(base_file)
     text = f"# written by cbgraph calibrate from {args.input}\n" + yaml.safe_dump(
-        {"frontend": {"monocular": section}}, sort_keys=False
+        {EXTENDS_KEY: extends, "frontend": {"monocular": section}}, sort_keys=False
     )
-    args.output.write_text(text, encoding="utf-8")
+    write_text_atomic(args.output, text)
     print(f"wrote {args.output}")
     return 0

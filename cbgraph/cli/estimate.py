@@ -7,6 +7,8 @@ import dataclasses
 import sys
 from pathlib import Path
 
+from cbgraph.cli.options import add_config_option
+
 __all__ = ["register", "run"]
 
 
@@ -17,7 +19,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         description="Run the estimator over IN.csv (t_ns,keypoint_m,keypoint_sigma_m,depth_m,"
         "depth_sigma_m) and write one estimate row per input row to OUT.csv.",
     )
-    p.add_argument("--config", type=Path, default=None, help="YAML config (default: data/configs/default.yaml)")
+    add_config_option(p)
     p.add_argument("--measurements", type=Path, required=True, help="input measurement CSV")
     p.add_argument("--output", type=Path, required=True, help="output estimate CSV")
     p.add_argument("--estimator", default=None, help="override estimator.kind (ekf, smoother)")
@@ -26,14 +28,17 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 def run(args: argparse.Namespace) -> int:
     from cbgraph.config import load_config, with_estimator
+    from cbgraph.io.atomic import atomic_text, refuse_overwriting_input
     from cbgraph.io.csv_files import EstimateCsvWriter, read_measurements
     from estimators.registry import create
 
+    refuse_overwriting_input(args.output, args.measurements)
     config = with_estimator(load_config(args.config), args.estimator)
     data = read_measurements(args.measurements)
     estimator = create(config.estimator)
-    args.output.parent.mkdir(parents=True, exist_ok=True)
-    with open(args.output, "w", newline="", encoding="utf-8") as handle:
+    # Written beside the target and renamed into place at the end: an interrupted run
+    # leaves the previous OUT.csv as it was, never a truncated one that still parses.
+    with atomic_text(args.output) as handle:
         writer = EstimateCsvWriter(handle, smoothed=config.estimator.kind == "smoother")
         for m in data.measurements:
             writer.write(estimator.update(m))

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -55,7 +54,9 @@ def evaluate_files(estimates: Path, truth: Path) -> dict[str, Any]:
         raise InputError(f"{truth}: needs at least 2 rows to interpolate, got {truth_t.size}")
     rows = list(read_estimate_rows(estimates))
     if not rows or any(c not in rows[0] for c in ESTIMATE_COLUMNS):
-        raise InputError(f"{estimates}: not an estimate CSV (expected {','.join(ESTIMATE_COLUMNS)})")
+        raise InputError(
+            f"{estimates}: not an estimate CSV (expected {','.join(ESTIMATE_COLUMNS)})"
+        )
     t_ns = _column(rows, "t_ns")
     truth_here = _truth_at(t_ns, truth_t, truth_m)
     result: dict[str, Any] = {
@@ -63,7 +64,9 @@ def evaluate_files(estimates: Path, truth: Path) -> dict[str, Any]:
         "frames_without_truth": int(np.sum(~np.isfinite(truth_here))),
     }
 
-    def scored(distance: NDArray[np.float64], variance: NDArray[np.float64], at: NDArray[np.float64]) -> dict[str, Any]:
+    def scored(
+        distance: NDArray[np.float64], variance: NDArray[np.float64], at: NDArray[np.float64]
+    ) -> dict[str, Any]:
         stats = error_stats(distance, at)
         cons = consistency(distance, variance, at)
         return {
@@ -91,12 +94,20 @@ def evaluate_files(estimates: Path, truth: Path) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from cbgraph.io.json_files import json_text
+
     result = evaluate_files(args.estimates, args.truth)
     if args.json:
-        print(json.dumps(result, indent=2, allow_nan=True))
+        print(json_text(result), end="")
         return 0
-    print(f"{args.estimates}: {result['frames']} rows, {result['frames_without_truth']} outside the truth")
-    print("| output | frames scored | abs(mean) [cm] | RMSE [cm] | std [cm] | NEES | within 1 sigma | within 2 sigma |")
+    print(
+        f"{args.estimates}: {result['frames']} rows, "
+        f"{result['frames_without_truth']} outside the truth"
+    )
+    print(
+        "| output | frames scored | abs(mean) [cm] | RMSE [cm] | std [cm] | NEES "
+        "| within 1 sigma | within 2 sigma |"
+    )
     print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for name in ("online", "smoothed"):
         if name not in result:
@@ -104,7 +115,8 @@ def run(args: argparse.Namespace) -> int:
         r = result[name]
         print(
             f"| {name} | {r['frames_scored']} | {r['abs_mean_cm']:.2f} | {r['rmse_cm']:.2f} | "
-            f"{r['std_cm']:.2f} | {r['nees']:.2f} | {r['within_1sigma']:.3f} | {r['within_2sigma']:.3f} |"
+            f"{r['std_cm']:.2f} | {r['nees']:.2f} | {r['within_1sigma']:.3f} "
+            f"| {r['within_2sigma']:.3f} |"
         )
     for name in ("online", "smoothed"):
         if name in result and result[name]["by_band_rmse_cm"]:

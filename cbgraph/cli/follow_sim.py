@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from cbgraph.cli.options import add_config_option
+
 __all__ = ["register"]
 
 DEFAULT_SCENARIO = "outdoor_walk"
@@ -23,9 +25,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
             "minimum distance and time outside the 3-10 m band."
         ),
     )
-    parser.add_argument(
-        "--config", default=None, help="config YAML or shipped name (default: default)"
-    )
+    add_config_option(parser)
     parser.add_argument(
         "--estimator",
         default=None,
@@ -56,7 +56,6 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 
 def _run(args: argparse.Namespace) -> int:
     from cbgraph.config import load_config
-    from cbgraph.paths import config_path
     from cbgraph.sim.closed_loop import (
         SAFETY_BAND_M,
         estimator_kinds,
@@ -66,7 +65,7 @@ def _run(args: argparse.Namespace) -> int:
     )
     from cbgraph.sim.scenarios import SCENARIOS
 
-    config = load_config(None if args.config is None else config_path(args.config))
+    config = load_config(args.config)
     if args.estimator is not None and args.estimator not in estimator_kinds():
         raise ValueError(
             f"--estimator: unknown estimator {args.estimator!r}; "

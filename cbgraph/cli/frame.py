@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
+
+from cbgraph.cli.options import add_config_option
+
+# What OpenCV's imwrite can write (it picks the format by the extension).
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
 
 __all__ = ["register", "run"]
 
@@ -27,9 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument(
         "--depth-scale", type=float, default=0.001, help="metres per depth unit (0.001: mm)"
     )
-    p.add_argument(
-        "--config", type=Path, default=None, help="YAML config (default: data/configs/default.yaml)"
-    )
+    add_config_option(p)
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.add_argument(
         "--annotate", type=Path, default=None, help="write the S-H lines on colour | depth here"
@@ -109,10 +111,17 @@ def run(args: argparse.Namespace) -> int:
 
     from cbgraph.camera import CameraIntrinsics
     from cbgraph.config import load_config
+    from cbgraph.errors import InputError
     from cbgraph.frontend.annotate import annotate
     from cbgraph.frontend.measurement import MeasurementBuilder, check_depth_matches, depth_from_png
     from cbgraph.frontend.pose import PoseNetwork, read_color, read_depth
+    from cbgraph.io.json_files import json_text
 
+    if args.annotate is not None and args.annotate.suffix.lower() not in IMAGE_SUFFIXES:
+        raise InputError(
+            f"--annotate {args.annotate}: the file needs an image extension "
+            f"({', '.join(IMAGE_SUFFIXES)}) to say its format"
+        )
     config = load_config(args.config)
     color = read_color(args.color)
     h, w = color.shape[:2]
@@ -128,12 +137,10 @@ def run(args: argparse.Namespace) -> int:
     records = [_person_record(i, a) for i, a in enumerate(analyses)]
     statistic = config.frontend.depth.statistic
     if args.json:
-        json.dump(
-            {"image": str(args.color), "people": records, "depth_statistic": statistic},
-            sys.stdout,
-            indent=2,
+        print(
+            json_text({"image": str(args.color), "people": records, "depth_statistic": statistic}),
+            end="",
         )
-        print()
     else:
         print(f"{args.color}: {len(records)} person(s); depth statistic {statistic}")
         for rec in records:

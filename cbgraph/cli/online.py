@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import math
 import signal
 from pathlib import Path
 from typing import IO, Any
+
+from cbgraph.cli.options import add_config_option
 
 __all__ = ["register", "run"]
 
@@ -42,9 +43,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     p.add_argument("--source", choices=SOURCES, required=True, help="where frames come from")
     p.add_argument("--input", type=Path, default=None, help="the bag to replay (--source bag)")
-    p.add_argument(
-        "--config", type=Path, default=None, help="YAML config (default: data/configs/default.yaml)"
-    )
+    add_config_option(p)
     p.add_argument(
         "--duration",
         type=float,
@@ -83,7 +82,7 @@ class _Files:
         directory.mkdir(parents=True, exist_ok=True)
         self.directory = directory
         self._handles: list[IO[str]] = [
-            open(directory / name, "w", newline="", encoding="utf-8")
+            open(directory / name, "w", newline="", encoding="utf-8")  # noqa: SIM115 (closed in `close`)
             for name in ("estimates.csv", "outputs.csv")
         ]
         self.estimates = EstimateCsvWriter(self._handles[0], smoothed=smoothed)
@@ -149,6 +148,7 @@ def _source(args: argparse.Namespace, config: Any, clock: Any) -> tuple[Any, str
 
 def run(args: argparse.Namespace) -> int:
     from cbgraph.config import load_config, with_estimator
+    from cbgraph.io.json_files import write_json
     from cbgraph.online.clock import MonotonicClock
     from cbgraph.online.feed import ThreadedFeed
     from cbgraph.online.frontend import build_front_end
@@ -173,24 +173,23 @@ def run(args: argparse.Namespace) -> int:
     )
     if hasattr(signal, "SIGUSR1"):
         signal.signal(signal.SIGUSR1, lambda *_: print(runner.report(), flush=True))
-    interrupted = False
+    completed = False
     try:
         runner.run(duration_s=args.duration)
-    except KeyboardInterrupt:
-        interrupted = True
+        completed = True
     finally:
+        # Also on Ctrl-C or SIGTERM (`Interrupted`, which `cbgraph.cli.main` turns into exit
+        # 130 or 143): the files are closed and the telemetry written, marked incomplete.
         feed.close()
         if files is not None:
             files.close()
-            summary = runner.summary()
+            summary = {"completed": completed, **runner.summary()}
             summary["source"] = {
                 "kind": args.source,
                 "input": str(args.input) if args.input else None,
             }
-            (args.output / "telemetry.json").write_text(
-                json.dumps(summary, indent=2, default=str, allow_nan=True) + "\n", encoding="utf-8"
-            )
+            write_json(args.output / "telemetry.json", summary)
         print(runner.report())
         if files is not None:
             print(f"wrote {files.directory}/estimates.csv, outputs.csv, telemetry.json")
-    return 130 if interrupted else 0
+    return 0

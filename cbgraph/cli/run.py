@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from cbgraph.cli.options import add_config_option
+
 __all__ = ["register", "run"]
 
 
@@ -18,9 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "measurements.csv, estimates_<kind>.csv, frames.csv, bag_<kind>/ (ROS 2 bag of the "
         "estimates), summary.json and, with ground truth, table.md and plot.png.",
     )
-    p.add_argument(
-        "--config", type=Path, default=None, help="YAML config (default: data/configs/default.yaml)"
-    )
+    add_config_option(p)
     p.add_argument("--input", type=Path, required=True, metavar="BAG", help="input bag")
     p.add_argument("--output", type=Path, required=True, metavar="DIR", help="output directory")
     p.add_argument(

@@ -1,10 +1,13 @@
-"""`cbgraph simulate`: write a simulated run as a measurement CSV and its ground truth, so that
-any run can be replayed through any config with `cbgraph estimate` and scored with `cbgraph eval`."""
+"""`cbgraph simulate`: write a simulated run as a measurement CSV and its ground truth, so
+that any run can be replayed through any config with `cbgraph estimate` and scored with
+`cbgraph eval`."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
+
+from cbgraph.cli.options import add_config_option
 
 __all__ = ["register", "run"]
 
@@ -20,7 +23,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )
     p.add_argument("--scenario", default="discrete", choices=list(SCENARIOS))
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--config", type=Path, default=None, help="config whose sim: section is used")
+    add_config_option(p, "config whose sim: section is used")
     p.add_argument("--max-seconds", type=float, default=None, help="cut the run to this length")
     p.add_argument("--output", type=Path, default=Path("cbgraph-sim"), help="output folder")
     p.set_defaults(func=run)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 import types
 import typing
 from collections.abc import Mapping
@@ -12,10 +13,24 @@ from typing import Any, TypeVar, Union
 import yaml
 
 from cbgraph.errors import ConfigError
+from estimators.bounds import bounds_of
 
 __all__ = ["ConfigError", "build", "read_yaml"]
 
 T = TypeVar("T")
+
+
+class _Loader(yaml.SafeLoader):
+    """`yaml.SafeLoader` (no Python objects, so no code runs) that also reads `1e-12` and
+    `5e3` as numbers: YAML 1.1, and so PyYAML, wants a dot in a float (`1.0e-12`), YAML 1.2
+    and every ROS user do not."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
 
 
 def read_yaml(path: Path) -> dict[str, Any]:
@@ -25,7 +40,7 @@ def read_yaml(path: Path) -> dict[str, Any]:
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read config: {exc.strerror or exc}") from exc
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_Loader)
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: not valid YAML: {exc}") from exc
     if data is None:
@@ -55,10 +70,21 @@ def build(cls: type[T], data: Any, *, source: str, key: str = "") -> T:
     for name, value in data.items():
         sub = f"{key}.{name}" if key else name
         kwargs[name] = _convert(hints[name], value, source=source, key=sub)
+        _check_bounds(fields[name], kwargs[name], where=f"{source}: {sub}")
     try:
         return cls(**kwargs)
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"{where}: {exc}") from exc
+
+
+def _check_bounds(field: dataclasses.Field[Any], value: Any, *, where: str) -> None:
+    """Refuse a number outside the field's `Bounds` (estimators.bounds), naming the key."""
+    bounds = bounds_of(field)
+    if bounds is None or isinstance(value, bool) or not isinstance(value, int | float):
+        return
+    why = bounds.error(float(value))
+    if why is not None:
+        raise ConfigError(f"{where}: {why}")
 
 
 def _convert(hint: Any, value: Any, *, source: str, key: str) -> Any:
@@ -76,7 +102,9 @@ def _convert(hint: Any, value: Any, *, source: str, key: str) -> Any:
                 return _convert(arg, value, source=source, key=key)
             except ConfigError as exc:
                 errors.append(str(exc))
-        raise ConfigError(errors[0] if len(errors) == 1 else f"{where}: {value!r} fits none of {hint}")
+        raise ConfigError(
+            errors[0] if len(errors) == 1 else f"{where}: {value!r} fits none of {hint}"
+        )
     if origin is typing.Literal:
         if value not in args:
             raise ConfigError(
@@ -88,11 +116,14 @@ def _convert(hint: Any, value: Any, *, source: str, key: str) -> Any:
             raise ConfigError(f"{where}: expected a list, got {type(value).__name__}")
         item = args[0] if args else Any
         if (len(args) == 2 and args[1] is Ellipsis) or len(args) <= 1:
-            return tuple(_convert(item, v, source=source, key=f"{key}[{i}]") for i, v in enumerate(value))
+            return tuple(
+                _convert(item, v, source=source, key=f"{key}[{i}]") for i, v in enumerate(value)
+            )
         if len(args) != len(value):
             raise ConfigError(f"{where}: expected {len(args)} items, got {len(value)}")
         return tuple(
-            _convert(a, v, source=source, key=f"{key}[{i}]") for i, (a, v) in enumerate(zip(args, value))
+            _convert(a, v, source=source, key=f"{key}[{i}]")
+            for i, (a, v) in enumerate(zip(args, value, strict=True))
         )
     if origin in (dict, Mapping):
         if not isinstance(value, Mapping):

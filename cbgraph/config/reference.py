@@ -12,6 +12,8 @@ import typing
 from collections.abc import Iterator
 from typing import Any
 
+from estimators.bounds import bounds_of
+
 __all__ = ["reference_markdown"]
 
 
@@ -43,13 +45,18 @@ def _format(value: Any) -> str:
     return f"`{value}`"
 
 
+def _range(field: dataclasses.Field[Any]) -> str:
+    bounds = bounds_of(field)
+    return "" if bounds is None else f"`{bounds}`"
+
+
 def _sections(
     instance: Any, prefix: str
-) -> Iterator[tuple[str, type, list[tuple[str, str, str]]]]:
+) -> Iterator[tuple[str, type, list[tuple[str, str, str, str]]]]:
     """Walk a default instance, so that defaults set by a parent's factory are the ones shown."""
     cls = type(instance)
     hints = typing.get_type_hints(cls)
-    rows: list[tuple[str, str, str]] = []
+    rows: list[tuple[str, str, str, str]] = []
     nested: list[tuple[str, Any]] = []
     for f in dataclasses.fields(cls):
         if f.name == "source_file":
@@ -59,7 +66,7 @@ def _sections(
         if dataclasses.is_dataclass(value) and not isinstance(value, type):
             nested.append((key, value))
         else:
-            rows.append((key, _type_name(hints[f.name]), _format(value)))
+            rows.append((key, _type_name(hints[f.name]), _format(value), _range(f)))
     if prefix:
         yield prefix, cls, rows
     for key, sub in nested:
@@ -75,10 +82,23 @@ def reference_markdown() -> str:
         "",
         "Every key of the YAML config, its type and its default, generated from the frozen",
         "dataclasses that hold it (`python -m cbgraph.config.reference > docs/config.md`).",
-        "A file gives only what differs from the defaults; an unknown key, a wrong type or a",
-        "value out of its choices fails at load with the file and the key named.",
+        "A file gives only what differs from the file it builds on; an unknown key, a wrong",
+        "type, a value out of its choices or a number outside its range fails at load with the",
+        "file and the key named. A range `[a, b]` includes its ends, `(a, b)` excludes them;",
+        "NaN is in no range, and infinity only where the range names it.",
         "Shipped files: `data/configs/default.yaml` (the smoother), `paper.yaml` (the paper's",
-        "EKF and gate), `jetson.yaml` (TensorRT on the Jetson).",
+        "EKF and gate), `jetson.yaml` (TensorRT on the Jetson); every command's `--config`",
+        "takes a file or a shipped name (`--config paper`).",
+        "",
+        "## `extends`",
+        "",
+        "What the file builds on: a shipped config by name (`default`, `paper`, `jetson`) or a",
+        "path, relative to the file. Without the key a file builds on the shipped",
+        "`default.yaml`; `extends: null` builds on the code's own defaults (the values in the",
+        "tables below), as `default.yaml` itself does. Mappings merge key by key, the file's",
+        "own value winning; a list or a value replaces the one below it.",
+        "",
+        "The tables give each key's code default, which `default.yaml` may change.",
         "",
     ]
     for key, cls, rows in _sections(Config(), ""):
@@ -89,9 +109,9 @@ def reference_markdown() -> str:
             out.append(doc)
             out.append("")
         if rows:
-            out.append("| key | type | default |")
-            out.append("|---|---|---|")
-            out += [f"| `{k}` | {t} | {d} |" for k, t, d in rows]
+            out.append("| key | type | default | range |")
+            out.append("|---|---|---|---|")
+            out += [f"| `{k}` | {t} | {d} | {r} |" for k, t, d, r in rows]
             out.append("")
     return "\n".join(out)
 

@@ -7,6 +7,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
+from estimators.bounds import bounded
+
 __all__ = ["ControlConfig", "DroneModelConfig", "LostAction"]
 
 LostAction = Literal["hold", "back_off", "climb"]
@@ -28,9 +30,10 @@ class DroneModelConfig:
     v' = (v_cmd - v) / tau per axis; yaw rate likewise with its own time constant.
     """
 
-    velocity_time_constant_s: float = 0.4
-    yaw_rate_time_constant_s: float = 0.2
-    start_altitude_m: float = 0.0  # camera height above the person's torso centre
+    velocity_time_constant_s: float = bounded(0.4, gt=0, le=60)
+    yaw_rate_time_constant_s: float = bounded(0.2, gt=0, le=60)
+    # camera height above the person's torso centre
+    start_altitude_m: float = bounded(0.0, ge=-100, le=100)
 
     def __post_init__(self) -> None:
         _check_positive(self, ("velocity_time_constant_s", "yaw_rate_time_constant_s"))
@@ -67,26 +70,26 @@ class ControlConfig:
     max_yaw_rate_rps: limit on the commanded yaw rate, rad/s.
     """
 
-    setpoint_m: float = 5.0
-    kp_per_s: float = 1.0
-    ki_per_s2: float = 0.05
-    kd: float = 0.8
-    ego_feedforward: float = 0.8
-    integral_limit_m_s: float = 4.0
-    integral_band_m: float = 1.0
-    max_speed_mps: float = 6.0
-    max_accel_mps2: float = 4.0
-    min_distance_m: float = 3.0
-    guard_sigma_k: float = 2.0
-    max_estimate_age_s: float = 0.5
-    max_sigma_m: float = 1.0
-    hold_timeout_s: float = 1.5
+    setpoint_m: float = bounded(5.0, gt=0, le=100)
+    kp_per_s: float = bounded(1.0, ge=0, le=100)
+    ki_per_s2: float = bounded(0.05, ge=0, le=100)
+    kd: float = bounded(0.8, ge=0, le=100)
+    ego_feedforward: float = bounded(0.8, ge=0, le=2)
+    integral_limit_m_s: float = bounded(4.0, ge=0, le=1e3)
+    integral_band_m: float = bounded(1.0, ge=0, le=1e3)
+    max_speed_mps: float = bounded(6.0, gt=0, le=50)
+    max_accel_mps2: float = bounded(4.0, gt=0, le=100)
+    min_distance_m: float = bounded(3.0, ge=0, le=100)
+    guard_sigma_k: float = bounded(2.0, ge=0, le=10)
+    max_estimate_age_s: float = bounded(0.5, gt=0, le=60)
+    max_sigma_m: float = bounded(1.0, gt=0, le=1e3)
+    hold_timeout_s: float = bounded(1.5, ge=0, le=60)
     lost_action: LostAction = "back_off"
-    back_off_speed_mps: float = 0.5
-    climb_speed_mps: float = 0.5
-    lost_action_max_s: float = 4.0
-    yaw_kp_per_s: float = 1.5
-    max_yaw_rate_rps: float = 1.0
+    back_off_speed_mps: float = bounded(0.5, ge=0, le=50)
+    climb_speed_mps: float = bounded(0.5, ge=0, le=50)
+    lost_action_max_s: float = bounded(4.0, ge=0, le=600)
+    yaw_kp_per_s: float = bounded(1.5, ge=0, le=100)
+    max_yaw_rate_rps: float = bounded(1.0, gt=0, le=10)
     drone: DroneModelConfig = field(default_factory=DroneModelConfig)
 
     def __post_init__(self) -> None:

@@ -18,7 +18,7 @@ def colourise_depth(depth_m: NDArray[np.floating], max_m: float) -> NDArray[np.u
 
     d = np.nan_to_num(np.asarray(depth_m, dtype=np.float64), nan=0.0)
     scaled = np.clip(d / max_m * 255.0, 0, 255).astype(np.uint8)
-    out = cv2.applyColorMap(scaled, cv2.COLORMAP_TURBO)
+    out: NDArray[np.uint8] = np.asarray(cv2.applyColorMap(scaled, cv2.COLORMAP_TURBO), np.uint8)
     out[d <= 0] = 0
     return out
 

@@ -9,6 +9,7 @@ from typing import Literal
 
 from cbgraph.frontend.monocular import MonocularConfig
 from cbgraph.frontend.shline import DepthStatistic, OnPartial
+from estimators.bounds import bounded
 
 __all__ = [
     "DepthSamplingConfig",
@@ -44,10 +45,10 @@ class PoseConfig:
     weights: Path | None = None
     device: str = "cpu"
     half: bool = False
-    imgsz: int = 640
-    conf: float = 0.25
-    iou: float = 0.7
-    max_det: int = 20
+    imgsz: int = bounded(640, ge=32, le=4096)
+    conf: float = bounded(0.25, ge=0, le=1)
+    iou: float = bounded(0.7, ge=0, le=1)
+    max_det: int = bounded(20, ge=1, le=1000)
 
     def __post_init__(self) -> None:
         if self.imgsz < 32 or self.imgsz % 32:
@@ -78,7 +79,7 @@ class TrackerConfig:
     with_reid: bool = False
     stages: Literal["single", "two"] = "single"
     detector_weights: Path | None = None
-    crop_margin: float = 0.15
+    crop_margin: float = bounded(0.15, ge=0, le=5)
 
     def __post_init__(self) -> None:
         if not (0.0 <= self.crop_margin <= 1.0):
@@ -100,10 +101,10 @@ class TargetConfig:
     """
 
     select: Literal["largest", "center", "first", "face"] = "largest"
-    lost_frames: int = 15
-    max_jump: float = 0.25
-    max_size_ratio: float = 1.5
-    ambiguity_iou: float = 0.3
+    lost_frames: int = bounded(15, ge=0, le=100_000)
+    max_jump: float = bounded(0.25, gt=0, le=10)
+    max_size_ratio: float = bounded(1.5, ge=1, le=100)
+    ambiguity_iou: float = bounded(0.3, ge=0, le=1)
 
     def __post_init__(self) -> None:
         if self.lost_frames < 0:
@@ -125,9 +126,9 @@ class FaceConfig:
 
     enabled: bool = False
     reference_image: Path | None = None
-    threshold: float = 0.6
-    upsample: int = 1
-    every_n_frames: int = 10
+    threshold: float = bounded(0.6, gt=0, le=2)
+    upsample: int = bounded(1, ge=0, le=4)
+    every_n_frames: int = bounded(10, ge=1, le=100_000)
 
     def __post_init__(self) -> None:
         _positive("threshold", self.threshold)
@@ -142,7 +143,7 @@ class ShLineConfig:
     """min_confidence: keypoint confidence threshold. on_partial: `same_side` (use the
     visible side's shoulder-hip line, flagged partial) or `refuse`."""
 
-    min_confidence: float = 0.5
+    min_confidence: float = bounded(0.5, ge=0, le=1)
     on_partial: OnPartial = "same_side"
 
     def __post_init__(self) -> None:
@@ -162,15 +163,15 @@ class DepthSamplingConfig:
         (leave it to the estimator's depth noise model, the paper's R).
     """
 
-    samples: int | None = None
-    min_samples: int = 50
-    max_samples: int = 350
-    band_px: int = 0
-    min_m: float = 0.26
-    max_m: float = 10.0
+    samples: int | None = bounded(None, ge=2, le=100_000)
+    min_samples: int = bounded(50, ge=2, le=100_000)
+    max_samples: int = bounded(350, ge=2, le=100_000)
+    band_px: int = bounded(0, ge=0, le=100)
+    min_m: float = bounded(0.26, ge=0, le=100)
+    max_m: float = bounded(10.0, gt=0, le=1e3)
     statistic: DepthStatistic = "median"
-    trim_fraction: float = 0.1
-    min_valid: int = 10
+    trim_fraction: float = bounded(0.1, ge=0, lt=0.5)
+    min_valid: int = bounded(10, ge=1, le=100_000)
     sigma: Literal["samples", "none"] = "samples"
 
     def __post_init__(self) -> None:

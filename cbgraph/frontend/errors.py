@@ -4,7 +4,13 @@ from __future__ import annotations
 
 from cbgraph.errors import CbgraphError, InputError
 
-__all__ = ["FrontendError", "InputError", "OutOfModelRangeError", "WeightsNotFoundError"]
+__all__ = [
+    "FrontendError",
+    "InputError",
+    "NetworkError",
+    "OutOfModelRangeError",
+    "WeightsNotFoundError",
+]
 
 
 class FrontendError(CbgraphError):
@@ -17,3 +23,7 @@ class WeightsNotFoundError(FrontendError, FileNotFoundError):
 
 class OutOfModelRangeError(FrontendError, ValueError):
     """A monocular model was asked for a distance outside the S-H lengths it is defined for."""
+
+
+class NetworkError(FrontendError):
+    """The pose network raised while processing a frame (its exception is chained)."""

@@ -139,7 +139,8 @@ def check_depth_matches(depth_shape: tuple[int, ...], color_shape: tuple[int, in
     if tuple(depth_shape) != tuple(color_shape):
         h, w = depth_shape
         raise InputError(
-            f"depth image is {w}x{h} px but the colour image is {color_shape[1]}x{color_shape[0]} px: "
+            f"depth image is {w}x{h} px but the colour image is "
+            f"{color_shape[1]}x{color_shape[0]} px: "
             "give depth aligned to colour, or register it with register_depth_to_color "
             "(needs the depth and colour intrinsics and the colour_T_depth extrinsics)"
         )

@@ -24,6 +24,8 @@ from typing import Literal, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike
 
+from estimators.bounds import bounded, bounded_required
+
 __all__ = [
     "LogBranch",
     "MonocularConfig",
@@ -46,9 +48,9 @@ __all__ = [
 class LogBranch:
     """One branch of eq. 1: distance_cm = a * ln(x - b) + c, x the S-H length in px."""
 
-    a: float
-    b: float
-    c: float
+    a: float = bounded_required()
+    b: float = bounded_required()
+    c: float = bounded_required()
 
     def distance_cm(self, sh_px: float) -> float:
         return self.a * math.log(sh_px - self.b) + self.c
@@ -66,10 +68,10 @@ class PaperModelConfig:
 
     low: LogBranch = field(default_factory=lambda: LogBranch(-48.03, 179.4, 401.0))
     high: LogBranch = field(default_factory=lambda: LogBranch(-240.2, 47.3, 1457.0))
-    split_px: float = 200.0
-    reference_fx_px: float | None = None
-    relative_sigma: float = 0.06
-    keypoint_px_sigma: float = 2.0
+    split_px: float = bounded(200.0, gt=0, le=1e5)
+    reference_fx_px: float | None = bounded(None, ge=1, le=1e5)
+    relative_sigma: float = bounded(0.06, ge=0, le=10)
+    keypoint_px_sigma: float = bounded(2.0, ge=0, le=1000)
 
 
 @dataclass(frozen=True)
@@ -77,9 +79,9 @@ class PinholeModelConfig:
     """d = fx * sh_length_m / sh_px. `relative_sigma`: between-people spread of L (about 6%);
     `keypoint_px_sigma`: noise of the S-H pixel length."""
 
-    sh_length_m: float = 0.50
-    relative_sigma: float = 0.06
-    keypoint_px_sigma: float = 2.0
+    sh_length_m: float = bounded(0.50, gt=0, le=3)
+    relative_sigma: float = bounded(0.06, ge=0, le=10)
+    keypoint_px_sigma: float = bounded(2.0, ge=0, le=1000)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.sh_length_m) and self.sh_length_m > 0):

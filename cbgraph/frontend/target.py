@@ -123,9 +123,9 @@ class TargetLock:
                 p.box_center_px[0] - self.last_center[0], p.box_center_px[1] - self.last_center[1]
             )
             ratio = max(p.box_height_px, 1e-9) / max(self.last_height, 1e-9)
-            if dist <= limit and 1.0 / c.max_size_ratio <= ratio <= c.max_size_ratio:
-                if best is None or dist < best[0]:
-                    best = (dist, p)
+            in_reach = dist <= limit and 1.0 / c.max_size_ratio <= ratio <= c.max_size_ratio
+            if in_reach and (best is None or dist < best[0]):
+                best = (dist, p)
         return best[1] if best else None
 
     def _take(
@@ -212,7 +212,10 @@ class TargetLock:
                 scored = [(face_distance[i], p) for i, p in enumerate(people) if i in face_distance]
                 if scored:
                     d, candidate = min(scored, key=lambda s: s[0])
-                    why = f"re-acquired by face (distance {d:.3f}) after {self.frames_lost} frames lost"
+                    why = (
+                        f"re-acquired by face (distance {d:.3f}) "
+                        f"after {self.frames_lost} frames lost"
+                    )
             if candidate is None:
                 candidate = self._continuity(people, image_shape)
                 why = f"re-acquired by position and size after {self.frames_lost} frames lost"

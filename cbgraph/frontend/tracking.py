@@ -32,9 +32,10 @@ class TrackerSetup:
 
 
 def _shipped(kind: str) -> Path:
-    import ultralytics
+    from cbgraph.frontend.checkpoint import import_ultralytics
 
-    return Path(ultralytics.__file__).parent / "cfg" / "trackers" / f"{kind}.yaml"
+    ultralytics = import_ultralytics()
+    return Path(str(ultralytics.__file__)).parent / "cfg" / "trackers" / f"{kind}.yaml"
 
 
 def tracker_setup(config: TrackerConfig, weights: Path) -> TrackerSetup:

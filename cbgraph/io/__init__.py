@@ -1,1 +1,2 @@
-"""File formats: the measurement and estimate CSVs that `cbgraph estimate` and `cbgraph run` share."""
+"""File formats: the measurement and estimate CSVs that `cbgraph estimate` and `cbgraph run`
+share."""

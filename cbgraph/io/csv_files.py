@@ -57,7 +57,9 @@ class MeasurementFile:
     bad_cells: list[BadCell] = field(default_factory=list)
 
 
-def _reading(text: str, line: int, column: str, bad: list[BadCell], *, signed: bool) -> float | None:
+def _reading(
+    text: str, line: int, column: str, bad: list[BadCell], *, signed: bool
+) -> float | None:
     """A cell as a float; empty is missing, anything unusable is missing and recorded."""
     text = text.strip()
     if text == "":
@@ -85,16 +87,18 @@ def read_measurements(path: Path) -> MeasurementFile:
     """
     result = MeasurementFile(path=Path(path))
     try:
-        handle = open(path, newline="", encoding="utf-8")
+        handle = open(path, newline="", encoding="utf-8")  # noqa: SIM115 (closed by `with` below)
     except OSError as exc:
         raise InputError(f"{path}: cannot read measurements: {exc.strerror or exc}") from exc
     with handle:
         reader = csv.reader(handle)
         header = next(reader, None)
         if header is None:
-            raise InputError(f"{path}: empty file; expected the header {','.join(MEASUREMENT_COLUMNS)}")
+            raise InputError(
+                f"{path}: empty file; expected the header {','.join(MEASUREMENT_COLUMNS)}"
+            )
         header = [h.strip() for h in header]
-        extra = header[len(MEASUREMENT_COLUMNS):]
+        extra = header[len(MEASUREMENT_COLUMNS) :]
         if tuple(header[: len(MEASUREMENT_COLUMNS)]) != MEASUREMENT_COLUMNS or any(
             c not in OPTIONAL_MEASUREMENT_COLUMNS for c in extra
         ):
@@ -108,17 +112,21 @@ def read_measurements(path: Path) -> MeasurementFile:
             if not row or all(not cell.strip() for cell in row):
                 continue
             if len(row) != len(header):
-                raise InputError(f"{path}: line {line}: expected {len(header)} cells, got {len(row)}")
+                raise InputError(
+                    f"{path}: line {line}: expected {len(header)} cells, got {len(row)}"
+                )
             try:
                 t_ns = int(row[0].strip())
             except ValueError:
-                raise InputError(f"{path}: line {line}: t_ns {row[0]!r} is not an integer") from None
+                raise InputError(
+                    f"{path}: line {line}: t_ns {row[0]!r} is not an integer"
+                ) from None
             if last_t_ns is not None and t_ns <= last_t_ns:
                 raise InputError(
                     f"{path}: line {line}: stamps out of order: {t_ns} is not after {last_t_ns}"
                 )
             last_t_ns = t_ns
-            cells = dict(zip(header, row))
+            cells = dict(zip(header, row, strict=False))
             bad = result.bad_cells
             ego = cells.get("ego_velocity_mps")
             result.measurements.append(
@@ -192,7 +200,11 @@ class EstimateCsvWriter:
         ]
         if self._smoothed:
             s = e.smoothed
-            row += ["", "", ""] if s is None else [str(s.t_ns), _cell(s.distance_m), _cell(s.variance_m2)]
+            row += (
+                ["", "", ""]
+                if s is None
+                else [str(s.t_ns), _cell(s.distance_m), _cell(s.variance_m2)]
+            )
         self._writer.writerow(row)
         self._handle.flush()
 

@@ -6,6 +6,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from estimators.bounds import bounded
+
 __all__ = ["OnlineConfig", "RealSenseConfig", "Ros2Config"]
 
 
@@ -27,10 +29,10 @@ class RealSenseConfig:
     """
 
     serial: str = ""
-    width_px: int = 640
-    height_px: int = 480
-    fps: int = 30
-    wait_timeout_ms: int = 1000
+    width_px: int = bounded(640, ge=1, le=10_000)
+    height_px: int = bounded(480, ge=1, le=10_000)
+    fps: int = bounded(30, ge=1, le=1000)
+    wait_timeout_ms: int = bounded(1000, ge=1, le=600_000)
 
     def __post_init__(self) -> None:
         _positive(self, ("width_px", "height_px", "fps", "wait_timeout_ms"))
@@ -53,12 +55,12 @@ class Ros2Config:
     estimate_topic: str = "~/estimate"
     diagnostics_topic: str = "/diagnostics"
     frame_id: str = ""
-    sync_slop_s: float = 0.02
-    sync_queue_size: int = 10
-    diagnostics_period_s: float = 1.0
-    min_range_m: float = 0.26
-    max_range_m: float = 20.0
-    field_of_view_rad: float = 1.204  # D435 colour HFOV, about 69 deg
+    sync_slop_s: float = bounded(0.02, gt=0, le=10)
+    sync_queue_size: int = bounded(10, ge=1, le=10_000)
+    diagnostics_period_s: float = bounded(1.0, gt=0, le=3600)
+    min_range_m: float = bounded(0.26, ge=0, le=100)
+    max_range_m: float = bounded(20.0, gt=0, le=1e4)
+    field_of_view_rad: float = bounded(1.204, gt=0, le=6.3)  # D435 colour HFOV, about 69 deg
 
     def __post_init__(self) -> None:
         _positive(self, ("sync_slop_s", "sync_queue_size", "diagnostics_period_s", "max_range_m"))
@@ -82,13 +84,13 @@ class OnlineConfig:
     replay_speed: bag replay speed (1.0 = the recorded rate; 2.0 = twice as fast).
     """
 
-    stale_after_s: float = 0.3
-    max_reading_age_s: float = 0.5
-    stale_rate_sigma_mps: float = 0.5
-    stale_accel_sigma_mps2: float = 1.0
-    telemetry_window: int = 4096
-    sim_rate_hz: float = 30.0
-    replay_speed: float = 1.0
+    stale_after_s: float = bounded(0.3, gt=0, le=60)
+    max_reading_age_s: float = bounded(0.5, gt=0, le=60)
+    stale_rate_sigma_mps: float = bounded(0.5, ge=0, le=100)
+    stale_accel_sigma_mps2: float = bounded(1.0, ge=0, le=100)
+    telemetry_window: int = bounded(4096, ge=1, le=10_000_000)
+    sim_rate_hz: float = bounded(30.0, gt=0, le=1000)
+    replay_speed: float = bounded(1.0, gt=0, le=math.inf)
     realsense: RealSenseConfig = field(default_factory=RealSenseConfig)
     ros2: Ros2Config = field(default_factory=Ros2Config)
 

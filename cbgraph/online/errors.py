@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from cbgraph.errors import CbgraphError, InputError
+from cbgraph.frontend.errors import NetworkError  # raised by the front end, handled here
 
 __all__ = [
     "CorruptFrameError",
@@ -27,7 +28,3 @@ class CorruptFrameError(InputError):
 
 class DependencyMissingError(OnlineError, ImportError):
     """An optional dependency (pyrealsense2, rclpy) is not installed; the message says how."""
-
-
-class NetworkError(OnlineError):
-    """The pose network raised while processing a frame (its exception is chained)."""

@@ -58,7 +58,10 @@ class FrameSource(Protocol):
 class Feed(Protocol):
     """What the loop reads frames from."""
 
-    skipped: int
+    @property
+    def skipped(self) -> int:
+        """Arrivals replaced by a newer one before the loop took them."""
+        ...
 
     def take(self, timeout_ns: int) -> Arrival | None:
         """The newest unread arrival, waiting at most `timeout_ns`; None when none came.
@@ -120,7 +123,7 @@ class PushFeed:
         self.mailbox.put(arrival)
 
     @property
-    def skipped(self) -> int:  # type: ignore[override]
+    def skipped(self) -> int:
         return self.mailbox.replaced
 
     def take(self, timeout_ns: int) -> Arrival | None:
@@ -193,7 +196,7 @@ class ThreadedFeed:
                 close()
 
     @property
-    def skipped(self) -> int:  # type: ignore[override]
+    def skipped(self) -> int:
         return self.mailbox.replaced
 
     def take(self, timeout_ns: int) -> Arrival | None:

@@ -2,7 +2,8 @@
 
 - `VisionFrontEnd`: camera frames (`cbgraph.sources.bag.Frame`: bag replay, RealSense, ROS)
   through `cbgraph.frontend.runner.VisionFrontend` (pose network, tracking, target lock,
-  S-H line, depth). Its network calls are timed and their failures raised as `NetworkError`.
+  S-H line, depth), which times its network calls and raises their failures as
+  `NetworkError`.
 - `SimFrameFrontEnd`: the simulation's raw frames (keypoints + aligned depth) through the
   same S-H line and depth code (`cbgraph.sim.run.measurement_from_frame`), no network.
 - `runner.MeasurementFrontEnd`: frames that already are measurements.
@@ -10,19 +11,13 @@
 
 from __future__ import annotations
 
-import functools
-import time
-from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Any
 
-from cbgraph.errors import InputError
 from cbgraph.online.errors import NetworkError
 from cbgraph.online.runner import FrontEnd, MeasurementFrontEnd
 from estimators.records import Measurement
 
 __all__ = ["SimFrameFrontEnd", "VisionFrontEnd", "build_front_end"]
-
-F = TypeVar("F", bound=Callable[..., Any])
 
 
 class VisionFrontEnd:
@@ -42,22 +37,6 @@ class VisionFrontEnd:
         if intrinsics is not None:
             self._build(intrinsics)
 
-    def _timed(self, fn: F) -> F:
-        @functools.wraps(fn)
-        def wrapper(*args: Any, **kwargs: Any) -> Any:
-            start = time.perf_counter_ns()
-            try:
-                return fn(*args, **kwargs)
-            except InputError:
-                raise
-            except Exception as exc:  # the network's own failure, reported as such
-                self.network_failures += 1
-                raise NetworkError(f"pose network failed: {type(exc).__name__}: {exc}") from exc
-            finally:
-                self.last_network_ns += time.perf_counter_ns() - start
-
-        return wrapper  # type: ignore[return-value]
-
     def _build(self, intrinsics: Any) -> Any:
         from cbgraph.frontend.measurement import MeasurementBuilder
         from cbgraph.frontend.runner import VisionFrontend
@@ -66,9 +45,6 @@ class VisionFrontEnd:
             vision = VisionFrontend(
                 self.config.frontend, intrinsics, self.config.estimator.depth_noise
             )
-            # Time every network call of the front end (detection/tracking, pose on crops).
-            vision.people = self._timed(vision.people)
-            vision.pose.pose_on_crop = self._timed(vision.pose.pose_on_crop)
             self.vision = vision
         elif self.vision.intrinsics != intrinsics:
             # A new camera_info (another resolution): rebuild what depends on it.
@@ -80,7 +56,13 @@ class VisionFrontEnd:
 
     def measure(self, frame: Any, t_ns: int) -> Measurement:
         vision = self._build(frame.intrinsics)
-        result = vision.process(t_ns, frame.color, frame.depth_m)
+        try:
+            result = vision.process(t_ns, frame.color, frame.depth_m)
+        except NetworkError:
+            self.network_failures += 1
+            raise
+        # The front end times its own network calls (detection or tracking, pose on a crop).
+        self.last_network_ns = round(result.network_s * 1e9)
         measurement: Measurement = result.report.measurement
         ego = getattr(frame, "ego_velocity_mps", None)
         if ego is not None:

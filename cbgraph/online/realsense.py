@@ -33,7 +33,7 @@ INSTALL_HINT = (
 def import_pyrealsense2() -> Any:
     """The `pyrealsense2` module, or `DependencyMissingError` saying how to install it."""
     try:
-        import pyrealsense2 as rs  # type: ignore[import-not-found]
+        import pyrealsense2 as rs
     except (ImportError, OSError) as exc:  # OSError: libusb-1.0.so.0 missing
         raise DependencyMissingError(f"{INSTALL_HINT} (import failed: {exc})") from exc
     return rs

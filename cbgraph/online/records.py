@@ -64,7 +64,8 @@ class OnlineOutput:
     def __post_init__(self) -> None:
         if self.stale == (self.reason == ""):
             raise ValueError(
-                f"stale={self.stale} needs {'a' if self.stale else 'no'} reason, got {self.reason!r}"
+                f"stale={self.stale} needs {'a' if self.stale else 'no'} reason, "
+                f"got {self.reason!r}"
             )
 
     @property

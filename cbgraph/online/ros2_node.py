@@ -32,7 +32,7 @@ ROS_HINT = (
 
 def import_rclpy() -> Any:
     try:
-        import rclpy  # type: ignore[import-not-found]
+        import rclpy
     except ImportError as exc:
         raise DependencyMissingError(f"{ROS_HINT} (import failed: {exc})") from exc
     return rclpy
@@ -40,12 +40,12 @@ def import_rclpy() -> Any:
 
 def build_node(rclpy: Any) -> Any:
     """The node class, defined once rclpy is importable."""
-    import message_filters  # type: ignore[import-not-found]
-    from diagnostic_msgs.msg import DiagnosticArray  # type: ignore[import-not-found]
-    from rclpy.node import Node  # type: ignore[import-not-found]
-    from rclpy.qos import qos_profile_sensor_data  # type: ignore[import-not-found]
-    from sensor_msgs.msg import CameraInfo, Image, Range  # type: ignore[import-not-found]
-    from std_msgs.msg import Float64MultiArray  # type: ignore[import-not-found]
+    import message_filters
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.node import Node
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import CameraInfo, Image, Range
+    from std_msgs.msg import Float64MultiArray
 
     from cbgraph.config import load_config, with_estimator
     from cbgraph.errors import InputError

@@ -3,8 +3,9 @@ explicit, counted handling of every fault (see docs/online.md).
 
 Per frame the loop takes the newest arrival from its `Feed` (older ones are skipped and
 counted), checks the frame, runs the network and the rest of the front end
-(`FrontEnd.measure`, which reports its network time), updates the estimator with the frame's own stamp, and hands an
-`OnlineOutput` to each sink. Each stage's latency goes to `LatencyTelemetry`.
+(`FrontEnd.measure`, which reports its network time), updates the estimator with the
+frame's own stamp, and hands an `OnlineOutput` to each sink. Each stage's latency goes to
+`LatencyTelemetry`.
 
 Faults never stop the loop and never pass a stale distance off as fresh: the output is the
 last good estimate marked stale, its variance grown with its age, and the loop carries on
@@ -28,6 +29,7 @@ from cbgraph.online.errors import CorruptFrameError, NetworkError
 from cbgraph.online.feed import Arrival, Feed
 from cbgraph.online.records import OnlineOutput, Reason, grow_stale
 from cbgraph.online.telemetry import LatencyTelemetry, format_summary
+from cbgraph.sources.errors import StreamError
 from estimators.base import Estimator
 from estimators.records import Estimate, Measurement
 
@@ -162,6 +164,7 @@ class OnlineRunner:
         self._last_good: tuple[Estimate, int] | None = None  # (estimate, capture_ns)
         self._last_reading_t_ns: int | None = None
         self._last_t_ns: int | None = None
+        self._measured = 0  # frames through the front end (see `_raise_if_unreadable`)
 
     # --- the loop ------------------------------------------------------------------------
 
@@ -210,6 +213,7 @@ class OnlineRunner:
         try:
             self.validate(frame)
         except InputError as exc:
+            self._raise_if_unreadable(exc)
             return self._fault("corrupt_frame", arrival, str(exc))
         t0 = clock.now_ns()
         front_end = self.front_end
@@ -217,12 +221,14 @@ class OnlineRunner:
         try:
             measurement = front_end.measure(frame, arrival.t_ns)
         except InputError as exc:
+            self._raise_if_unreadable(exc)
             return self._fault("corrupt_frame", arrival, str(exc))
         except NetworkError as exc:
             return self._fault("network_error", arrival, str(exc))
         except Exception as exc:  # a front-end failure must not stop the loop; counted
             return self._fault("frontend_error", arrival, f"{type(exc).__name__}: {exc}")
         t2 = clock.now_ns()
+        self._measured += 1
         network_ns = min(int(front_end.last_network_ns), t2 - t0)
         try:
             estimate = self.estimator.update(measurement)
@@ -276,6 +282,13 @@ class OnlineRunner:
         if t_ns - self._last_reading_t_ns > self._max_reading_age_ns:
             return "no_reading"
         return ""
+
+    def _raise_if_unreadable(self, exc: InputError) -> None:
+        """A `StreamError` before any frame was measured: the stream as it is sent (its
+        encoding, its sizes) cannot be read at all, so the loop stops with the error instead
+        of reporting every frame corrupt. After good frames, one such frame is corrupt."""
+        if isinstance(exc, StreamError) and self._measured == 0:
+            raise exc
 
     def _fault(self, reason: Reason, arrival: Arrival | None, message: str) -> OnlineOutput:
         """The last good estimate, held and marked stale, after a fault."""

@@ -17,6 +17,7 @@ from cbgraph.online.feed import Arrival
 __all__ = ["BagReplaySource", "SimSource", "paced"]
 
 T = TypeVar("T")
+_RESTART_NS = 1_000_000_000  # a step back this large starts the pacing anew
 
 
 def paced(
@@ -32,14 +33,19 @@ def paced(
     Item k is released at start + (t_k - t_0) / speed and its `capture_ns` is that time
     (a replay's "capture" is its release); its `t_ns` stays the recorded stamp, so the
     estimator sees the recorded dt whatever the speed. `speed=math.inf` releases at once.
-    A stamp before its predecessor is released at once, never waited for backwards.
+    A stamp before its predecessor by up to a second is released at once, never waited for
+    backwards; one further back (a camera restart, a looped bag) restarts the pacing from it.
     """
     if not speed > 0:
         raise ValueError(f"replay speed must be positive, got {speed}")
     t0: int | None = None
     base = 0
+    previous_ns: int | None = None
     for item in items:
         t_ns = int(stamp_ns(item))
+        if previous_ns is not None and t_ns < previous_ns - _RESTART_NS:
+            t0, start_ns = None, None  # a new stream: paced from now
+        previous_ns = t_ns
         if t0 is None:
             t0 = t_ns
             base = clock.now_ns() if start_ns is None else start_ns

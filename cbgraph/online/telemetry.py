@@ -48,8 +48,12 @@ class RingBuffer:
     def values(self) -> NDArray[np.int64]:
         """A copy of the samples held, oldest first."""
         if self._size < self._data.size:
-            return self._data[: self._size].copy()
-        return np.concatenate((self._data[self._next :], self._data[: self._next]))
+            held: NDArray[np.int64] = self._data[: self._size].copy()
+            return held
+        ordered: NDArray[np.int64] = np.concatenate(
+            (self._data[self._next :], self._data[: self._next])
+        )
+        return ordered
 
 
 @dataclass(frozen=True)

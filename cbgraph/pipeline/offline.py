@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import json
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -27,6 +26,7 @@ from typing import IO, Any
 import numpy as np
 
 from cbgraph.errors import InputError
+from cbgraph.io.json_files import write_json
 from estimators.records import Measurement
 
 __all__ = ["RunOutputs", "RunResult", "TableRow", "run_offline", "run_sample_demo"]
@@ -245,6 +245,7 @@ def run_offline(
     from dataclasses import replace
 
     from cbgraph.sources.bag import BagSource
+    from cbgraph.sources.errors import StreamError
     from cbgraph.sources.ground_truth import ground_truth_from_bag, ground_truth_from_csv
     from estimators.registry import create
 
@@ -267,6 +268,9 @@ def run_offline(
     frames_processed = 0
     corrupt: list[str] = []
     estimators: dict[str, Any] = {}
+    segment = 0
+    stream_restarts = 0
+    decoded = 0  # frames whose images decoded
     try:
         if gt_cfg.csv is not None:
             ground_truth = ground_truth_from_csv(gt_cfg.csv, gt_cfg.max_gap_s)
@@ -280,9 +284,7 @@ def run_offline(
             )
         own = estimator_configs or {}
         estimators = {k: create(own.get(k, config.estimator), k) for k in kinds}
-        writers = _Outputs(
-            outputs, kinds, bag_storage=bag_storage, with_ego=source.ego is not None
-        )
+        writers = _Outputs(outputs, kinds, bag_storage=bag_storage, with_ego=source.ego is not None)
         total = source.message_count(source.color_topic)
         if max_frames is not None:
             total = min(total, max_frames)
@@ -298,10 +300,19 @@ def run_offline(
                         f"{source.path}: camera intrinsics changed mid-run at {frame.t_ns} ns "
                         f"({frontend.intrinsics} -> {frame.intrinsics}); split the recording"
                     )
+                if frame.segment != segment:
+                    # A camera restart (stamps jumped back): a new stream, so a fresh state;
+                    # the estimators would otherwise refuse every later stamp.
+                    segment = frame.segment
+                    for estimator in estimators.values():
+                        estimator.reset()
+                    stream_restarts += 1
                 try:
                     color, depth_m = frame.color, frame.depth_m
                 except InputError as exc:
-                    if strict:
+                    if strict or (isinstance(exc, StreamError) and decoded == 0):
+                        # The stream as recorded cannot be read (its encoding, its sizes):
+                        # an error, not a run of corrupt frames ending in a table of nothing.
                         raise
                     corrupt.append(f"frame {frame.t_ns} ns: {exc}")
                     color = depth_m = None
@@ -309,6 +320,7 @@ def run_offline(
                     report = None
                     m = Measurement(t_ns=frame.t_ns)
                 else:
+                    decoded += 1
                     report = frontend.process(frame.t_ns, color, depth_m).report
                     m = report.measurement
                 if frame.ego_velocity_mps is not None:
@@ -368,6 +380,8 @@ def run_offline(
             source, frames_processed, counters, ground_truth, estimates, max_frames
         )
         result.counts["corrupt_frames"] = len(corrupt)
+        result.counts["stream_restarts"] = stream_restarts
+        result.warnings += source.notes
         result.counts["estimator_stats"] = {
             kind: dataclasses.asdict(est.stats) for kind, est in estimators.items()
         }
@@ -386,9 +400,7 @@ def run_offline(
             except Exception as exc:  # a failed plot must not hide the run
                 result.warnings.append(f"table/plot not written: {type(exc).__name__}: {exc}")
         result.seconds = time.monotonic() - started
-        outputs.summary_json.write_text(
-            json.dumps(result.summary(), indent=2) + "\n", encoding="utf-8"
-        )
+        write_json(outputs.summary_json, result.summary())
     return result
 
 

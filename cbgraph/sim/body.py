@@ -68,7 +68,8 @@ def _rotations(pitch_rad: float, yaw_rad: float) -> NDArray[np.float64]:
     # The body's down axis (0, 1, 0) maps to (0, cos p, sin p): shoulders (y < 0) get
     # smaller z, i.e. closer to the camera.
     pitch = np.array([[1.0, 0.0, 0.0], [0.0, cp, -sp], [0.0, sp, cp]])
-    return pitch @ yaw
+    rotation: NDArray[np.float64] = pitch @ yaw
+    return rotation
 
 
 def keypoints_camera_m(
@@ -77,9 +78,12 @@ def keypoints_camera_m(
     """(17, 3) keypoints in the camera frame, metres, with the S-H midpoint at (x, y, z)."""
     body = np.zeros((17, 3))
     body[:, :2] = SKELETON_M * person.scale
-    return body @ _rotations(pitch_rad, yaw_rad).T + np.array([x_m, y_m, z_m])
+    camera_m: NDArray[np.float64] = body @ _rotations(pitch_rad, yaw_rad).T + np.array(
+        [x_m, y_m, z_m]
+    )
+    return camera_m
 
 
 def torso_half_width_m(person: Person, yaw_rad: float) -> float:
     """Half the torso's apparent width, metres: 0.17 m facing the camera, 0.11 m side on."""
-    return person.scale * (0.17 * abs(np.cos(yaw_rad)) + 0.11 * abs(np.sin(yaw_rad)))
+    return float(person.scale * (0.17 * abs(np.cos(yaw_rad)) + 0.11 * abs(np.sin(yaw_rad))))

@@ -10,6 +10,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
+from estimators.bounds import bounded
+
 __all__ = [
     "BodySimConfig",
     "DepthSimConfig",
@@ -46,32 +48,32 @@ class DepthSimConfig:
     quantum_m: depth unit (RealSense: 1 mm).
     """
 
-    fx_px: float = 645.0
-    baseline_m: float = 0.050
-    subpixel_px: float = 0.08
-    temporal_fraction: float = 1.0
-    temporal_tau_s: float = 0.5
-    overshoot_start_m: float = 4.0
-    overshoot_m_per_m2: float = 0.03
-    hole_rate: float = 0.04
+    fx_px: float = bounded(645.0, ge=1, le=1e5)
+    baseline_m: float = bounded(0.050, gt=0, le=10)
+    subpixel_px: float = bounded(0.08, gt=0, le=10)
+    temporal_fraction: float = bounded(1.0, ge=0, le=1)
+    temporal_tau_s: float = bounded(0.5, gt=0, le=60)
+    overshoot_start_m: float = bounded(4.0, ge=0, le=100)
+    overshoot_m_per_m2: float = bounded(0.03, ge=-1, le=1)
+    hole_rate: float = bounded(0.04, ge=0, le=1)
     left_band: bool = True
-    edge_band_fraction: float = 0.12
-    edge_error_m: float = 0.4
-    edge_hole_rate: float = 0.3
-    spike_rate_hz: float = 0.3
-    spike_duration_s: float = 0.2
-    spike_fraction_min: float = 0.2
-    spike_fraction_max: float = 0.6
-    spike_scale_min: float = 0.6
-    spike_scale_max: float = 1.6
-    motion_threshold_mps: float = 0.8
-    motion_outlier_per_mps: float = 0.15
-    bleed_min: float = 0.2
-    bleed_max: float = 0.6
-    background_m: float = 9.0
-    min_range_m: float = 0.26
-    max_range_m: float = 12.0
-    quantum_m: float = 0.001
+    edge_band_fraction: float = bounded(0.12, ge=0, le=1)
+    edge_error_m: float = bounded(0.4, ge=0, le=100)
+    edge_hole_rate: float = bounded(0.3, ge=0, le=1)
+    spike_rate_hz: float = bounded(0.3, ge=0, le=100)
+    spike_duration_s: float = bounded(0.2, gt=0, le=60)
+    spike_fraction_min: float = bounded(0.2, ge=0, le=1)
+    spike_fraction_max: float = bounded(0.6, ge=0, le=1)
+    spike_scale_min: float = bounded(0.6, gt=0, le=10)
+    spike_scale_max: float = bounded(1.6, gt=0, le=10)
+    motion_threshold_mps: float = bounded(0.8, ge=0, le=100)
+    motion_outlier_per_mps: float = bounded(0.15, ge=0, le=10)
+    bleed_min: float = bounded(0.2, ge=0, le=1)
+    bleed_max: float = bounded(0.6, ge=0, le=1)
+    background_m: float = bounded(9.0, gt=0, le=1e3)
+    min_range_m: float = bounded(0.26, ge=0, le=100)
+    max_range_m: float = bounded(12.0, gt=0, le=1e3)
+    quantum_m: float = bounded(0.001, ge=0, le=1)
 
     def __post_init__(self) -> None:
         for name in ("hole_rate", "edge_hole_rate", "edge_band_fraction"):
@@ -94,27 +96,27 @@ class KeypointSimConfig:
         the camera (the paper's monocular failure case: the S-H line shortens by cos(lean)).
     """
 
-    jitter_px: float = 2.0
-    miss_rate: float = 0.02
-    miss_rate_per_m: float = 0.004
-    confidence_mean: float = 0.92
-    confidence_drop_per_m: float = 0.02
-    confidence_sigma: float = 0.05
-    lean_sigma_deg: float = 4.0
-    lean_tau_s: float = 1.0
-    lean_event_rate_hz: float = 0.03
-    lean_event_deg: float = 25.0
-    lean_event_duration_s: float = 1.5
+    jitter_px: float = bounded(2.0, ge=0, le=100)
+    miss_rate: float = bounded(0.02, ge=0, le=1)
+    miss_rate_per_m: float = bounded(0.004, ge=0, le=1)
+    confidence_mean: float = bounded(0.92, ge=0, le=1)
+    confidence_drop_per_m: float = bounded(0.02, ge=0, le=1)
+    confidence_sigma: float = bounded(0.05, ge=0, le=1)
+    lean_sigma_deg: float = bounded(4.0, ge=0, le=90)
+    lean_tau_s: float = bounded(1.0, gt=0, le=600)
+    lean_event_rate_hz: float = bounded(0.03, ge=0, le=100)
+    lean_event_deg: float = bounded(25.0, ge=-90, le=90)
+    lean_event_duration_s: float = bounded(1.5, gt=0, le=600)
 
 
 @dataclass(frozen=True)
 class BodySimConfig:
     """The person: keypoint S-H length ~ N(mean of the sex, relative_spread * mean)."""
 
-    male_fraction: float = 0.5
-    male_sh_m: float = 0.50
-    female_sh_m: float = 0.45
-    relative_spread: float = 0.06
+    male_fraction: float = bounded(0.5, ge=0, le=1)
+    male_sh_m: float = bounded(0.50, gt=0, le=2)
+    female_sh_m: float = bounded(0.45, gt=0, le=2)
+    relative_spread: float = bounded(0.06, ge=0, le=1)
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.male_fraction <= 1.0:
@@ -129,7 +131,7 @@ class SimConfig:
     `cbgraph.frontend.config.FrontendConfig`), not the simulation's.
     """
 
-    rate_hz: float = 30.0
+    rate_hz: float = bounded(30.0, gt=0, le=1000)
     camera: Literal["d435i_1280x720", "d435i_640x480"] = "d435i_1280x720"
     depth: DepthSimConfig = field(default_factory=DepthSimConfig)
     keypoints: KeypointSimConfig = field(default_factory=KeypointSimConfig)

@@ -23,13 +23,15 @@ def _mix(z: NDArray[np.uint64]) -> NDArray[np.uint64]:
         z = z + _GOLDEN
         z = (z ^ (z >> np.uint64(30))) * _M1
         z = (z ^ (z >> np.uint64(27))) * _M2
-        return z ^ (z >> np.uint64(31))
+        mixed: NDArray[np.uint64] = z ^ (z >> np.uint64(31))
+        return mixed
 
 
 def _key(seed: int, frame: int, stream: int) -> np.uint64:
     k = _mix(np.array([seed & 0xFFFFFFFFFFFFFFFF], dtype=np.uint64))
     k = _mix(k ^ np.array([(frame << 8) | (stream & 0xFF)], dtype=np.uint64))
-    return np.uint64(k[0])
+    key: np.uint64 = np.uint64(k[0])
+    return key
 
 
 def pixel_uniforms(
@@ -44,7 +46,10 @@ def pixel_uniforms(
     index = np.asarray(rows, dtype=np.uint64) * np.uint64(width) + np.asarray(cols, dtype=np.uint64)
     with np.errstate(over="ignore"):
         bits = _mix(index ^ _key(seed, frame, stream))
-    return (bits >> np.uint64(11)).astype(np.float64) * (1.0 / 9007199254740992.0)
+    uniforms: NDArray[np.float64] = (bits >> np.uint64(11)).astype(np.float64) * (
+        1.0 / 9007199254740992.0
+    )
+    return uniforms
 
 
 def pixel_normals(

@@ -66,7 +66,8 @@ class Trajectory:
 
     @property
     def t_s(self) -> NDArray[np.float64]:
-        return (self.t_ns - self.t_ns[0]).astype(np.float64) * 1e-9
+        t_s: NDArray[np.float64] = (self.t_ns - self.t_ns[0]).astype(np.float64) * 1e-9
+        return t_s
 
     def speed_mps(self) -> NDArray[np.float64]:
         """(N,) speed of the S-H midpoint in the x-z plane, m/s (central differences)."""
@@ -90,7 +91,8 @@ def _cosine_path(knots: Knots, t_s: NDArray[np.float64]) -> NDArray[np.float64]:
     t0, t1 = ts[idx], ts[idx + 1]
     v0, v1 = vs[idx], vs[idx + 1]
     s = np.clip((t_s - t0) / np.maximum(t1 - t0, 1e-12), 0.0, 1.0)
-    return v0 + (v1 - v0) * (1.0 - np.cos(np.pi * s)) / 2.0
+    eased: NDArray[np.float64] = v0 + (v1 - v0) * (1.0 - np.cos(np.pi * s)) / 2.0
+    return eased
 
 
 def _legs(stops: list[float], speed_mps: float, pause_s: float, t0: float = 0.0) -> Knots:

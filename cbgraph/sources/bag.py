@@ -32,7 +32,7 @@ from cbgraph.errors import InputError
 from cbgraph.sources.camera_info import intrinsics_from_camera_info, stamp_ns
 from cbgraph.sources.config import SourceConfig
 from cbgraph.sources.ego import TWIST_TYPES, EgoVelocity
-from cbgraph.sources.errors import BagError, TopicError
+from cbgraph.sources.errors import BagError, SizeMismatchError, TopicError
 from cbgraph.sources.images import decode_color, decode_depth_m
 from cbgraph.sources.registration import (
     Registration,
@@ -66,6 +66,8 @@ class Frame:
     depth_t_ns: the depth header stamp, nanoseconds.
     ego_velocity_mps: the drone's own velocity along the camera axis, m/s, positive away
         from the person (`SourceConfig.ego_topic`); None when not configured or too old.
+    segment: 0 for the first stretch of the recording, one more after each camera restart
+        (stamps that jump back, `SourceConfig.restart_jump_s`).
     """
 
     t_ns: int
@@ -74,6 +76,7 @@ class Frame:
     intrinsics: CameraIntrinsics
     depth_t_ns: int
     ego_velocity_mps: float | None = None
+    segment: int = 0
 
 
 class LazyFrame:
@@ -91,6 +94,7 @@ class LazyFrame:
         "depth_t_ns",
         "ego_velocity_mps",
         "intrinsics",
+        "segment",
         "t_ns",
     )
 
@@ -101,11 +105,13 @@ class LazyFrame:
         intrinsics: CameraIntrinsics,
         ego_velocity_mps: float | None,
         decode: Any,
+        segment: int = 0,
     ) -> None:
         self.t_ns = t_ns
         self.depth_t_ns = depth_t_ns
         self.intrinsics = intrinsics
         self.ego_velocity_mps = ego_velocity_mps
+        self.segment = segment
         self._decode = decode
         self._frame: Frame | None = None
         self._error: InputError | None = None
@@ -131,6 +137,7 @@ class LazyFrame:
                         self.intrinsics,
                         self.depth_t_ns,
                         self.ego_velocity_mps,
+                        self.segment,
                     )
                 self._decode = None  # the undecoded messages are no longer needed
             if self._error is not None:
@@ -160,6 +167,8 @@ class SourceStats:
     out_of_order_depth: int = 0
     decoded: int = 0  # frames whose images were decoded (all paired ones unless lazy)
     registered: int = 0  # of those, depth registered to colour (librealsense recordings)
+    segments: int = 1  # stretches between camera restarts (stamps that jump back)
+    bad_camera_infos: int = 0  # camera_info messages skipped as unusable (named in `notes`)
 
     def as_dict(self) -> dict[str, int]:
         return asdict(self)
@@ -176,12 +185,33 @@ def open_reader(path: Path) -> Any:
     path = Path(path)
     if not path.exists():
         raise BagError(f"{path}: no such bag")
+    if path.is_file() and path.suffix != ".bag" and _starts_with(path, b"#ROSBAG"):
+        raise BagError(
+            f"{path}: a ROS 1 bag, which rosbags reads only under a name ending in .bag; "
+            f"rename it to {path.name}.bag"
+        )
     try:
         reader = AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
+        _by_content(reader, path)
         reader.open()
     except (AnyReaderError, OSError, ValueError, KeyError, IndexError) as exc:
         raise BagError(f"{path}: cannot open bag (truncated or corrupt?): {exc}") from exc
     return reader
+
+
+def _starts_with(path: Path, magic: bytes) -> bool:
+    with open(path, "rb") as handle:
+        return handle.read(len(magic)) == magic
+
+
+def _by_content(reader: Any, path: Path) -> None:
+    """Make `reader` read a ROS 2 bag as one whatever its name: AnyReader takes any path
+    ending in `.bag` for a ROS 1 file, so a ROS 2 bag directory named `run.bag` failed with
+    "Is a directory". A directory holding `metadata.yaml` is a ROS 2 bag."""
+    from rosbags.rosbag2 import Reader as Reader2
+
+    if path.is_dir() and (path / "metadata.yaml").is_file() and not reader.is2:
+        reader.is2, reader.readers = True, [Reader2(path)]
 
 
 def _topic_listing(reader: Any) -> str:
@@ -238,6 +268,8 @@ class BagSource:
         self.ego: EgoVelocity | None = None
         self.ego_topic: str | None = None
         self.registration: Registration | None = None
+        self.notes: list[str] = []  # what the source did that a user should hear about
+        self._segment = 0
         self._reader = open_reader(self.path)
         try:
             cfg = self.config
@@ -340,15 +372,28 @@ class BagSource:
     def _read_camera_infos(self) -> tuple[list[int], list[CameraIntrinsics]]:
         stamps: list[int] = []
         infos: list[CameraIntrinsics] = []
+        bad: list[str] = []
         for _, msg in self._messages((self.camera_info_topic,)):
             t_ns = stamp_ns(msg.header)
-            intrinsics = intrinsics_from_camera_info(msg)
+            try:
+                intrinsics = intrinsics_from_camera_info(msg)
+            except InputError as exc:
+                # One unusable copy of a message that repeats every frame: skipped, counted.
+                self.stats.bad_camera_infos += 1
+                bad.append(f"{t_ns} ns: {exc}")
+                continue
             if stamps and t_ns < stamps[-1]:
                 continue  # camera_info repeats; an out-of-order copy adds nothing
             stamps.append(t_ns)
             infos.append(intrinsics)
         if not infos:
-            raise TopicError(f"{self.path}: camera_info topic {self.camera_info_topic} is empty")
+            detail = f"; every message is unusable, first: {bad[0]}" if bad else " is empty"
+            raise TopicError(f"{self.path}: camera_info topic {self.camera_info_topic}{detail}")
+        if bad:
+            self.notes.append(
+                f"{len(bad)} unusable camera_info message(s) on {self.camera_info_topic} "
+                f"skipped, first at {bad[0]}"
+            )
         return stamps, infos
 
     def intrinsics_at(self, t_ns: int) -> CameraIntrinsics:
@@ -358,9 +403,11 @@ class BagSource:
 
     def __iter__(self) -> Iterator[Any]:
         tolerance_ns = round(self.config.pair_tolerance_s * 1e9)
+        restart_ns = round(self.config.restart_jump_s * 1e9)
         colors: deque[_Pending] = deque()
         depths: deque[_Pending] = deque()
         last = {"color": -1, "depth": -1}
+        self._segment = 0
         for topic, msg in self._messages((self.color_topic, self.depth_topic)):
             kind = "color" if topic == self.color_topic else "depth"
             t_ns = stamp_ns(msg.header)
@@ -368,6 +415,18 @@ class BagSource:
                 self.stats.color_messages += 1
             else:
                 self.stats.depth_messages += 1
+            if t_ns < last[kind] - restart_ns:
+                # A camera restart: finish the old segment's pairing, start a new one.
+                yield from self._resolve(colors, depths, tolerance_ns, last["depth"], final=True)
+                self.stats.unpaired_depth += len(depths)
+                depths.clear()
+                self.notes.append(
+                    f"camera restart: {kind} stamps jump back from {last[kind]} ns to {t_ns} ns; "
+                    f"segment {self._segment + 1} starts there"
+                )
+                self._segment += 1
+                self.stats.segments += 1
+                last = {"color": -1, "depth": -1}
             if t_ns <= last[kind]:
                 if kind == "color":
                     self.stats.out_of_order_color += 1
@@ -430,7 +489,7 @@ class BagSource:
         def decode() -> tuple[NDArray[np.uint8], NDArray[np.float32]]:
             return self._decode(color_msg, depth_msg, intrinsics)
 
-        lazy = LazyFrame(color.t_ns, depth.t_ns, intrinsics, ego, decode)
+        lazy = LazyFrame(color.t_ns, depth.t_ns, intrinsics, ego, decode, self._segment)
         return lazy if self.lazy else lazy.frame()
 
     def _decode(
@@ -445,14 +504,14 @@ class BagSource:
         if self.registration is not None:
             depth_m = self._register(depth_m, intrinsics, (h, w))
         if depth_m.shape != (h, w):
-            raise InputError(
+            raise SizeMismatchError(
                 f"{self.path}: colour ({self.color_topic}) is {w}x{h} but depth "
                 f"({self.depth_topic}) is {depth_m.shape[1]}x{depth_m.shape[0]}; depth must be "
                 "aligned to colour and this bag has no registration data for it (record "
                 "aligned depth: realsense2_camera align_depth.enable:=true)"
             )
         if (intrinsics.width_px, intrinsics.height_px) != (w, h):
-            raise InputError(
+            raise SizeMismatchError(
                 f"{self.path}: camera_info ({self.camera_info_topic}) is for "
                 f"{intrinsics.width_px}x{intrinsics.height_px} images but colour is {w}x{h}"
             )
@@ -467,7 +526,7 @@ class BagSource:
         assert reg is not None
         d = reg.depth_intrinsics
         if depth_m.shape != (d.height_px, d.width_px):
-            raise InputError(
+            raise SizeMismatchError(
                 f"{self.path}: depth ({self.depth_topic}) is {depth_m.shape[1]}x"
                 f"{depth_m.shape[0]} but its camera_info ({reg.source[0]}) is for "
                 f"{d.width_px}x{d.height_px} images"

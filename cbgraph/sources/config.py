@@ -8,6 +8,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
+from estimators.bounds import bounded
+
 __all__ = ["GroundTruthConfig", "SourceConfig"]
 
 # realsense2_camera (ROS 2, 4.x: namespace/name both "camera"), its older default
@@ -50,7 +52,7 @@ class GroundTruthConfig:
     camera_pose_topic: str = "/vrpn_client_node/camera/pose"
     body_pose_topic: str = "/vrpn_client_node/body/pose"
     csv: Path | None = None
-    max_gap_s: float = 0.1
+    max_gap_s: float = bounded(0.1, gt=0, le=3600)
 
     def __post_init__(self) -> None:
         if not self.max_gap_s > 0.0:
@@ -78,19 +80,24 @@ class SourceConfig:
         the camera's optical frame (z forward): axis z, sign -1.
     ego_max_age_s: a twist older than this at the frame stamp is not used (the frame gets
         no ego velocity; counted).
+    restart_jump_s: a colour or depth stamp earlier than its stream's newest by more than
+        this is a camera restart: the frames after it are a new segment (`Frame.segment`;
+        counted in `SourceStats.segments`), and the pipeline resets its estimators there.
+        A smaller step back is one message out of order (dropped, counted).
     """
 
     color_topics: tuple[str, ...] = DEFAULT_COLOR_TOPICS
     depth_topics: tuple[str, ...] = DEFAULT_DEPTH_TOPICS
     camera_info_topics: tuple[str, ...] = DEFAULT_CAMERA_INFO_TOPICS
-    pair_tolerance_s: float = 0.02
-    depth_scale_m: float = 0.001
-    max_depth_m: float = 20.0
+    pair_tolerance_s: float = bounded(0.02, ge=0, le=10)
+    depth_scale_m: float = bounded(0.001, gt=0, le=1)
+    max_depth_m: float = bounded(20.0, gt=0, le=1e3)
     ground_truth: GroundTruthConfig = field(default_factory=GroundTruthConfig)
     ego_topic: str | None = None
     ego_axis: Literal["x", "y", "z"] = "x"
-    ego_sign: float = -1.0
-    ego_max_age_s: float = 0.1
+    ego_sign: float = bounded(-1.0, ge=-1, le=1)
+    ego_max_age_s: float = bounded(0.1, gt=0, le=60)
+    restart_jump_s: float = bounded(1.0, gt=0, le=3600)
 
     def __post_init__(self) -> None:
         for name in ("color_topics", "depth_topics", "camera_info_topics"):

@@ -4,7 +4,15 @@ from __future__ import annotations
 
 from cbgraph.errors import InputError
 
-__all__ = ["BagError", "EncodingError", "GroundTruthError", "TopicError"]
+__all__ = [
+    "BagError",
+    "EncodingError",
+    "GroundTruthError",
+    "SizeMismatchError",
+    "StreamError",
+    "TopicError",
+    "UnsupportedEncodingError",
+]
 
 
 class BagError(InputError):
@@ -21,3 +29,17 @@ class EncodingError(InputError):
 
 class GroundTruthError(InputError):
     """Ground truth that cannot be used at all (bad CSV, empty or unordered topic)."""
+
+
+class StreamError(InputError):
+    """What the stream declares (an encoding, a compression format, image sizes that
+    disagree) makes every one of its frames unusable: a run stops with this error, rather
+    than count every frame as corrupt and end with a table of nothing."""
+
+
+class UnsupportedEncodingError(EncodingError, StreamError):
+    """An image encoding or compression format that cbgraph cannot decode at all."""
+
+
+class SizeMismatchError(StreamError):
+    """Colour, depth and camera_info that disagree about the image size."""

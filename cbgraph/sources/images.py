@@ -12,7 +12,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from cbgraph.sources.errors import EncodingError
+from cbgraph.sources.errors import EncodingError, UnsupportedEncodingError
 
 __all__ = [
     "COLOR_ENCODINGS",
@@ -67,9 +67,10 @@ def decode_color(msg: Any) -> NDArray[np.uint8]:
     if _is_compressed(msg):
         fmt = str(msg.format).lower()
         if "compresseddepth" in fmt:
-            raise EncodingError(f"colour topic holds compressedDepth data (format {msg.format!r})")
-        buf = np.asarray(msg.data, dtype=np.uint8)
-        image = cv2.imdecode(buf, cv2.IMREAD_COLOR)
+            raise UnsupportedEncodingError(
+                f"colour topic holds compressedDepth data (format {msg.format!r})"
+            )
+        image = _imdecode(msg.data, cv2.IMREAD_COLOR, "compressed colour image")
         if image is None:
             raise EncodingError(f"cannot decode compressed colour image (format {msg.format!r})")
         # image_transport's "rgb8; jpeg compressed bgr8": the codec stores BGR either way.
@@ -84,10 +85,25 @@ def decode_color(msg: Any) -> NDArray[np.uint8]:
     if enc == "mono8":
         arr = _raw_array(msg, np.dtype(np.uint8), 1)
         return np.ascontiguousarray(np.repeat(arr[:, :, None], 3, axis=2))
-    raise EncodingError(
+    raise UnsupportedEncodingError(
         f"unsupported colour encoding {enc!r}; supported: {', '.join(COLOR_ENCODINGS)}, "
         "or a jpeg/png CompressedImage"
     )
+
+
+def _imdecode(data: Any, flags: int, what: str) -> NDArray[Any] | None:
+    """`cv2.imdecode` of a message's bytes; an empty buffer (which OpenCV answers with an
+    exception, not None) or any codec failure is an `EncodingError` or None, never cv2.error."""
+    import cv2
+
+    buf = np.asarray(data, dtype=np.uint8).reshape(-1)
+    if buf.size == 0:
+        raise EncodingError(f"empty {what} (0 bytes)")
+    try:
+        image: NDArray[Any] | None = cv2.imdecode(buf, flags)
+    except cv2.error as exc:
+        raise EncodingError(f"cannot decode {what}: {exc}") from exc
+    return image
 
 
 def _compressed_depth_m(msg: Any, depth_scale_m: float) -> NDArray[np.float32]:
@@ -97,13 +113,13 @@ def _compressed_depth_m(msg: Any, depth_scale_m: float) -> NDArray[np.float32]:
     fmt = str(msg.format)
     data = np.asarray(msg.data, dtype=np.uint8)
     if "rvl" in fmt.lower():
-        raise EncodingError(
+        raise UnsupportedEncodingError(
             f"unsupported compressedDepth format {fmt!r}; only the png codec is supported"
         )
     if data.size <= _CDEPTH_HEADER.size:
         raise EncodingError(f"compressedDepth message too short ({data.size} bytes)")
     _, quant_a, quant_b = _CDEPTH_HEADER.unpack(data[: _CDEPTH_HEADER.size].tobytes())
-    png = cv2.imdecode(data[_CDEPTH_HEADER.size :], cv2.IMREAD_UNCHANGED)
+    png = _imdecode(data[_CDEPTH_HEADER.size :], cv2.IMREAD_UNCHANGED, "compressedDepth PNG")
     if png is None or png.dtype != np.uint16 or png.ndim != 2:
         raise EncodingError(f"cannot decode the PNG of a compressedDepth image (format {fmt!r})")
     base = fmt.split(";")[0].strip()
@@ -118,7 +134,9 @@ def _compressed_depth_m(msg: Any, depth_scale_m: float) -> NDArray[np.float32]:
         valid = q > 0
         depth[valid] = quant_a / (q[valid] - quant_b)
         return depth.astype(np.float32)
-    raise EncodingError(f"unsupported compressedDepth encoding {base!r}; supported: 16UC1, 32FC1")
+    raise UnsupportedEncodingError(
+        f"unsupported compressedDepth encoding {base!r}; supported: 16UC1, 32FC1"
+    )
 
 
 def decode_depth_m(msg: Any, depth_scale_m: float = 0.001) -> NDArray[np.float32]:
@@ -130,7 +148,7 @@ def decode_depth_m(msg: Any, depth_scale_m: float = 0.001) -> NDArray[np.float32
         if "compresseddepth" in str(msg.format).lower():
             depth = _compressed_depth_m(msg, depth_scale_m)
         else:
-            png = cv2.imdecode(np.asarray(msg.data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
+            png = _imdecode(msg.data, cv2.IMREAD_UNCHANGED, "compressed depth image")
             if png is None or png.dtype != np.uint16 or png.ndim != 2:
                 raise EncodingError(
                     f"unsupported compressed depth image (format {msg.format!r}); "
@@ -145,7 +163,7 @@ def decode_depth_m(msg: Any, depth_scale_m: float = 0.001) -> NDArray[np.float32
         elif enc == "32FC1":
             depth = _raw_array(msg, np.dtype(np.float32), 1).astype(np.float32, copy=True)
         else:
-            raise EncodingError(
+            raise UnsupportedEncodingError(
                 f"unsupported depth encoding {enc!r}; supported: {', '.join(DEPTH_ENCODINGS)}, "
                 "or a compressedDepth CompressedImage"
             )

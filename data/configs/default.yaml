@@ -1,5 +1,7 @@
 # cbgraph's default: the fixed-lag GTSAM smoother with a chi-square innovation gate and the
-# D435i range-dependent depth noise.
+# D435i range-dependent depth noise. Every other config builds on this file unless it names
+# another with `extends:`; this one builds on the code's own defaults.
+extends: null
 estimator:
   kind: smoother
   on_bad_stamp: error

@@ -1,5 +1,8 @@
 # The paper's system as published: Algorithm 3's EKF with Algorithm 2's derivative gate,
-# the paper's noise constants (Q = diag(0.02, 0.8), R = 0.018).
+# the paper's noise constants (Q = diag(0.02, 0.8), R = 0.018). Built on default.yaml (bag
+# topics, online loop, simulation, controller); every estimator and front-end key in which
+# the paper differs from it is set here, cbgraph's own guards switched off.
+extends: default
 estimator:
   kind: ekf
   on_bad_stamp: error

@@ -34,8 +34,16 @@ def test_paper_config_is_the_paper() -> None:
     assert est.depth_noise.kind == "paper" and est.depth_noise.paper_variance_m2 == 0.018
 
 
-def test_missing_keys_take_defaults(tmp_path: Path) -> None:
+def test_missing_keys_take_default_yaml_values(tmp_path: Path) -> None:
+    """A partial file builds on default.yaml (it used to reset to the code's defaults, which
+    turned off the guards default.yaml switches on)."""
     config = load_config(write(tmp_path, "estimator:\n  kind: ekf\n"))
+    assert config.estimator == dataclasses.replace(load_config().estimator, kind="ekf")
+    assert config.estimator.gate.recover and config.estimator.keypoint_check.enabled
+
+
+def test_extends_null_builds_on_the_code_defaults(tmp_path: Path) -> None:
+    config = load_config(write(tmp_path, "extends: null\nestimator:\n  kind: ekf\n"))
     assert config.estimator == dataclasses.replace(EstimatorConfig(), kind="ekf")
 
 
@@ -82,7 +90,7 @@ def test_unknown_estimator_kind_lists_known(tmp_path: Path) -> None:
 
 def test_invalid_value_names_section(tmp_path: Path) -> None:
     path = write(tmp_path, "estimator:\n  smoother:\n    lag_s: -1\n")
-    with pytest.raises(ConfigError, match=r"cfg\.yaml: estimator: smoother\.lag_s must be a positive number, got -1\.0"):
+    with pytest.raises(ConfigError, match=r"cfg\.yaml: estimator\.smoother\.lag_s: must be in \(0, 60\], got -1\.0"):
         load_config(path)
 
 
@@ -96,7 +104,9 @@ def test_not_yaml_and_not_mapping(tmp_path: Path) -> None:
 
 
 def test_missing_file() -> None:
-    with pytest.raises(ConfigError, match=r"nope\.yaml: cannot read config: No such file or directory"):
+    with pytest.raises(
+        ConfigError, match=r"nope\.yaml: no such config file \(shipped configs: default, jetson, paper\)"
+    ):
         load_config("nope.yaml")
 
 
@@ -147,4 +157,119 @@ def test_reference_lists_every_key_of_the_shipped_configs() -> None:
 
     for name in ("default", "paper", "jetson"):
         for key in keys(read_yaml(CONFIG_DIR / f"{name}.yaml")):
+            if key == "extends":  # the layering key, documented at the top of the reference
+                assert "`extends`" in text
+                continue
             assert f"`{key}`" in text, f"{name}.yaml key {key} missing from the reference"
+
+
+# --- ranges, YAML numbers and layering (hostile configs) ---------------------------------
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        # Accepted before: every reading gated, negative variances written, a 1000 s window.
+        ("estimator:\n  gate:\n    chi2_threshold: .nan\n",
+         r"estimator\.gate\.chi2_threshold: must be a number in \(0, 1e\+06\], got nan"),
+        ("estimator:\n  ekf:\n    q_p_m2: -0.1\n",
+         r"estimator\.ekf\.q_p_m2: must be in \[0, 10000\], got -0\.1"),
+        ("estimator:\n  ekf:\n    initial_variance_m2: .nan\n",
+         r"estimator\.ekf\.initial_variance_m2: must be a number in \(0, 1e\+06\], got nan"),
+        ("estimator:\n  smoother:\n    lag_s: 1000\n",
+         r"estimator\.smoother\.lag_s: must be in \(0, 60\], got 1000\.0"),
+        # Crashed later, naming nothing.
+        ("estimator:\n  depth_noise:\n    paper_variance_m2: 0\n",
+         r"estimator\.depth_noise\.paper_variance_m2: must be in \(0, 100\], got 0\.0"),
+        ("estimator:\n  depth_noise:\n    paper_variance_m2: -1\n",
+         r"estimator\.depth_noise\.paper_variance_m2: must be in \(0, 100\], got -1\.0"),
+        ("estimator:\n  depth_noise:\n    baseline_m: 0\n",
+         r"estimator\.depth_noise\.baseline_m: must be in \(0, 10\], got 0\.0"),
+        ("estimator:\n  keypoint_noise:\n    sigma_m: 0\n",
+         r"estimator\.keypoint_noise\.sigma_m: must be in \(0, 100\], got 0\.0"),
+        ("frontend:\n  pose:\n    conf: 1.5\n",
+         r"frontend\.pose\.conf: must be in \[0, 1\], got 1\.5"),
+        ("control:\n  min_distance_m: .inf\n",
+         r"control\.min_distance_m: must be a finite number in \[0, 100\], got inf"),
+        ("frontend:\n  monocular:\n    paper:\n      low: {a: .nan, b: 1, c: 2}\n",
+         r"frontend\.monocular\.paper\.low\.a: must be a number in \(-inf, inf\), got nan"),
+    ],
+)  # fmt: skip
+def test_a_number_outside_its_range_fails_at_load_naming_the_key(
+    tmp_path: Path, text: str, message: str
+) -> None:
+    with pytest.raises(ConfigError, match=r"cfg\.yaml: " + message):
+        load_config(write(tmp_path, text))
+
+
+def test_every_numeric_key_has_a_range() -> None:
+    """So that no number reaches the estimators unchecked; docs/config.md prints them."""
+    import typing
+
+    from estimators.bounds import bounds_of
+
+    missing: list[str] = []
+
+    def walk(cls: type, prefix: str) -> None:
+        hints = typing.get_type_hints(cls)
+        for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+            hint = hints[f.name]
+            if dataclasses.is_dataclass(hint):
+                walk(hint, f"{prefix}{f.name}.")  # type: ignore[arg-type]
+            elif {int, float} & set(typing.get_args(hint) or (hint,)) and bounds_of(f) is None:
+                missing.append(prefix + f.name)
+
+    walk(Config, "")
+    assert missing == []
+
+
+def test_yaml_exponents_without_a_dot_are_numbers(tmp_path: Path) -> None:
+    """PyYAML (YAML 1.1) read `1e-12` as the string '1e-12'."""
+    config = load_config(write(tmp_path, "estimator:\n  scale:\n    random_walk_sigma_per_sqrt_s: 1e-12\n"))
+    assert config.estimator.scale.random_walk_sigma_per_sqrt_s == 1e-12
+    config = load_config(write(tmp_path, "control:\n  setpoint_m: 5E0\n"))
+    assert config.control.setpoint_m == 5.0
+
+
+def test_shipped_configs_load_by_name() -> None:
+    assert load_config("paper") == load_config(CONFIG_DIR / "paper.yaml")
+    assert load_config("jetson.yaml").source_file.endswith("jetson.yaml")
+
+
+def test_jetson_keeps_the_guards_of_default_yaml() -> None:
+    """jetson.yaml used to reset every key it did not give to the code's defaults, which
+    turned off the chi-square lock-out recovery and the keypoint cross-check."""
+    jetson, default = load_config("jetson").estimator, load_config("default").estimator
+    assert jetson.gate == default.gate and jetson.gate.recover
+    assert jetson.keypoint_check == default.keypoint_check and jetson.keypoint_check.enabled
+    assert jetson.depth_noise.fx_px == 427.0
+
+
+def test_paper_yaml_names_what_it_extends_and_keeps_the_paper() -> None:
+    from cbgraph.config.loader import read_yaml
+
+    assert read_yaml(CONFIG_DIR / "paper.yaml")["extends"] == "default"
+    est = load_config("paper").estimator
+    assert not est.gate.recover and not est.keypoint_check.enabled
+    assert est.ekf.variant == "constant_velocity"
+
+
+def test_extends_a_file_relative_to_the_extending_one(tmp_path: Path) -> None:
+    (tmp_path / "base.yaml").write_text("control:\n  setpoint_m: 6.0\n", encoding="utf-8")
+    sub = tmp_path / "sub"
+    sub.mkdir()
+    (sub / "top.yaml").write_text("extends: ../base.yaml\ncontrol:\n  kd: 0.5\n", encoding="utf-8")
+    config = load_config(sub / "top.yaml")
+    assert (config.control.setpoint_m, config.control.kd) == (6.0, 0.5)
+    # base.yaml itself builds on default.yaml: its guards are on.
+    assert config.estimator.keypoint_check.enabled
+
+
+def test_an_extends_cycle_and_a_missing_parent_are_named(tmp_path: Path) -> None:
+    (tmp_path / "a.yaml").write_text("extends: b.yaml\n", encoding="utf-8")
+    (tmp_path / "b.yaml").write_text("extends: a.yaml\n", encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"b\.yaml: extends: 'a\.yaml' extends this file again"):
+        load_config(tmp_path / "a.yaml")
+    (tmp_path / "c.yaml").write_text("extends: nowhere\n", encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"c\.yaml: extends: no such config 'nowhere'"):
+        load_config(tmp_path / "c.yaml")

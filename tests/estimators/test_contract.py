@@ -27,7 +27,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
-from estimators.base import Estimator
+from estimators.base import MAX_READING_M, MIN_READING_M, Estimator
 from estimators.config import (
     DepthNoiseConfig,
     EkfConfig,
@@ -194,6 +194,7 @@ def test_any_stream_keeps_the_contract(
             with pytest.raises(StampError, match=re.escape(message)):
                 estimator.update(m)
             continue
+        forgotten = estimator.stats.incredible_states
         est = estimator.update(m)
         assert isinstance(est, Estimate)
         assert est.t_ns == t_ns
@@ -206,16 +207,23 @@ def test_any_stream_keeps_the_contract(
         else:
             assert not est.dropped
             last_admitted_ns = t_ns
-            had_reading = had_reading or m.has_depth or m.has_keypoint
+            had_reading = had_reading or plausible(m.depth_m) or plausible(m.keypoint_m)
+            if estimator.stats.incredible_states > forgotten:
+                had_reading = False  # the track was forgotten (`credible`): no number
             assert est.initialized == had_reading
         if est.initialized:
-            assert math.isfinite(est.distance_m)
+            assert math.isfinite(est.distance_m) and est.distance_m >= 0.0
             assert math.isfinite(est.rate_mps)
             assert math.isfinite(est.variance_m2) and est.variance_m2 > 0.0
         assert not est.depth_used or m.has_depth
         assert not est.keypoint_used or m.has_keypoint
         assert not est.depth_gated or (m.has_depth and not est.depth_used)
         previous = est
+
+
+def plausible(value_m: float | None) -> bool:
+    """A reading the estimators use: a number in [MIN_READING_M, MAX_READING_M]."""
+    return value_m is not None and MIN_READING_M <= value_m <= MAX_READING_M
 
 
 def test_unknown_kind_lists_the_known_kinds() -> None:

@@ -58,6 +58,33 @@ def test_calibrate_paper(tmp_path: Path) -> None:
     )
 
 
+def test_calibrate_keeps_reference_fx_and_the_base_config(tmp_path: Path) -> None:
+    """The written file used to hold the fitted coefficients alone: used as --config it
+    reset the noise model and dropped reference_fx_px."""
+    base = tmp_path / "base.yaml"
+    base.write_text(
+        "extends: paper\nfrontend:\n  monocular:\n    paper:\n      reference_fx_px: 919.0\n",
+        encoding="utf-8",
+    )
+    x = np.linspace(185, 420, 30)
+    d = [PaperModel().distance_m(float(v), 1.0) * 1.05 for v in x]
+    pairs = tmp_path / "pairs.csv"
+    pairs.write_text("sh_px,distance_m\n" + "".join(f"{a},{b}\n" for a, b in zip(x, d, strict=True)))
+    out = tmp_path / "cal.yaml"
+    argv = ["calibrate", "--input", str(pairs), "--model", "paper", "--fx", "919"]
+    assert main([*argv, "--output", str(out), "--config", str(base)]) == 0
+    calibrated = load_config(out)
+    assert calibrated.frontend.monocular.paper.reference_fx_px == 919.0
+    # Everything the fit does not touch is the base config's (paper.yaml's, through base).
+    assert calibrated.estimator == load_config(base).estimator
+    assert calibrated.estimator.depth_noise.kind == "paper"
+    assert calibrated.frontend.monocular.sigma == load_config("paper").frontend.monocular.sigma
+    # A shipped base is named by its name.
+    out2 = tmp_path / "cal2.yaml"
+    assert main([*argv, "--output", str(out2), "--config", "paper"]) == 0
+    assert "extends: paper\n" in out2.read_text(encoding="utf-8")
+
+
 def test_calibrate_bad_csv(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     pairs = tmp_path / "pairs.csv"
     pairs.write_text("sh_px,dist\n100,2\n")

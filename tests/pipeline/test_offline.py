@@ -270,7 +270,7 @@ def test_error_mid_run_keeps_the_outputs_so_far(
     assert "cbgraph run: error: unsupported colour encoding 'yuv422'" in err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["completed"] is False
-    assert summary["error"].startswith("EncodingError: unsupported colour encoding 'yuv422'")
+    assert summary["error"].startswith("UnsupportedEncodingError: unsupported colour encoding 'yuv422'")
     assert summary["counts"]["processed"] == 4
     assert len(rows(out / "measurements.csv")) == 4
     kind = summary["estimators"][0]
