@@ -51,6 +51,7 @@ from cbgraph.sim import PAPER_FRONTEND, SCENARIOS, simulate  # noqa: E402
 from cbgraph.sim.evaluate import paper_table, raw_series, run_estimator  # noqa: E402
 from estimators.config import DepthNoiseConfig, EkfVariant, EstimatorConfig, GateKind  # noqa: E402
 from estimators.noise import depth_sigma_m  # noqa: E402
+from estimators.registry import capabilities  # noqa: E402
 
 # The paper's Tables I-III (cm): |mean error|, RMSE, std for keypoint / depth / fused.
 PAPER_RESULTS_CM = {
@@ -123,7 +124,7 @@ def methods(paper: EstimatorConfig, default: EstimatorConfig) -> list[Method]:
 
 
 def output_label(m: Method, output: str) -> str:
-    if m.config is not None and m.config.kind == "smoother":
+    if m.config is not None and capabilities(m.config.kind).smoothed:
         lag = m.config.smoother.lag_s
         return smoother_label(lag, output, m.frontend)
     return m.label

@@ -19,7 +19,6 @@ bench/results/latency-scale.md and latency-scale.json instead.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import platform
@@ -329,19 +328,18 @@ def main(argv: list[str] | None = None) -> int:
     verdicts = budget_verdicts(runs)
     args.output.mkdir(parents=True, exist_ok=True)
     stem = "latency-scale" if args.scale else "latency"
-    (args.output / f"{stem}.json").write_text(
-        json.dumps(
-            {
-                "command": command,
-                "machine": machine,
-                "budgets": BUDGETS,
-                "kf_check_max_abs_diff": worst,
-                "runs": [r.__dict__ for r in runs],
-                "verdicts": verdicts,
-            },
-            indent=2,
-        )
-        + "\n"
+    from cbgraph.io.json_files import write_json  # strict JSON: a missing value is null
+
+    write_json(
+        args.output / f"{stem}.json",
+        {
+            "command": command,
+            "machine": machine,
+            "budgets": BUDGETS,
+            "kf_check_max_abs_diff": worst,
+            "runs": [r.__dict__ for r in runs],
+            "verdicts": verdicts,
+        },
     )
     (args.output / f"{stem}.md").write_text(
         markdown(runs, machine, command, verdicts, worst, worst_scaled)

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
 import os
 import platform
@@ -35,6 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import numpy as np
 
 from cbgraph.config import load_config
+from cbgraph.io.json_files import write_json
 from cbgraph.online.clock import MonotonicClock
 from cbgraph.online.config import OnlineConfig
 from cbgraph.online.feed import LockstepFeed, ThreadedFeed
@@ -334,9 +334,7 @@ def main() -> int:
     result["load_average_end"] = os.getloadavg()
     args.out_dir.mkdir(parents=True, exist_ok=True)
     suffix = "" if args.device == "cpu" else f"_{args.device.replace(':', '')}"
-    (args.out_dir / f"online{suffix}.json").write_text(
-        json.dumps(result, indent=2) + "\n", encoding="utf-8"
-    )
+    write_json(args.out_dir / f"online{suffix}.json", result)  # strict: a missing value is null
     write_markdown(args.out_dir / f"online{suffix}.md", result)
     print(f"wrote {args.out_dir}/online{suffix}.json and .md")
     return 0

@@ -7,7 +7,7 @@ import dataclasses
 import math
 from collections import deque
 from dataclasses import dataclass
-from typing import NamedTuple, Protocol, runtime_checkable
+from typing import ClassVar, NamedTuple, Protocol, runtime_checkable
 
 from estimators.config import EstimatorConfig, KeypointCheckConfig
 from estimators.errors import StampError
@@ -20,6 +20,7 @@ __all__ = [
     "MAX_SIGMA_M",
     "MIN_READING_M",
     "MIN_SIGMA_M",
+    "Capabilities",
     "DepthHistory",
     "Estimator",
     "EstimatorStats",
@@ -30,9 +31,11 @@ __all__ = [
     "dropped_estimate",
 ]
 
-# Readings beyond this are arithmetic accidents, not camera or model outputs; they are counted
-# as invalid so that the state (and F x over a long gap) cannot overflow to inf or NaN.
-MAX_READING_M = 1.0e6
+# Readings beyond this are arithmetic accidents, not camera or model outputs (no depth camera
+# or keypoint model sees a person a kilometre away); they are counted as invalid so that
+# neither the state (and F x over a long gap) nor the scale is driven somewhere no reading
+# of a real person can bring it back from.
+MAX_READING_M = 1.0e3
 # Nor is a person a centimetre from the lens: a reading below this is refused the same way.
 MIN_READING_M = 0.01
 # A reading's sigma (given with it or from the noise model) outside [MIN_SIGMA_M, MAX_SIGMA_M]
@@ -47,10 +50,29 @@ MAX_SIGMA_M = 1.0e6
 MAX_EGO_MPS = 100.0
 
 
+@dataclass(frozen=True)
+class Capabilities:
+    """What an estimator class offers beyond the protocol, so that no code outside
+    `estimators/` needs to know a kind by its name.
+
+    smoothed: its estimates carry `Estimate.smoothed` (the fixed-lag value of an earlier
+        frame): the CSV gains the smoothed columns, the tables a smoothed row.
+    scale: it can estimate the person's scale (`EstimatorConfig.scale.enabled`).
+    ego_input: it can take the drone's own velocity as a known input
+        (`EstimatorConfig.use_ego_velocity`).
+    """
+
+    smoothed: bool = False
+    scale: bool = False
+    ego_input: bool = False
+
+
 @runtime_checkable
 class Estimator(Protocol):
-    """A C-B distance estimator: one `Estimate` per `Measurement`, in stamp order."""
+    """A C-B distance estimator: one `Estimate` per `Measurement`, in stamp order.
+    `capabilities` is a class attribute (the registry reads it without building one)."""
 
+    capabilities: ClassVar[Capabilities]
     config: EstimatorConfig
     stats: EstimatorStats
 

@@ -160,6 +160,9 @@ class EkfConfig:
         second measurement with its own noise).
     q_p_m2, q_v_m2ps2: Q = diag(q_p, q_v), per step as in the paper.
     q_per_second: scale Q by dt (seconds) instead of applying it per step.
+    max_gap_s: beyond the paper: the first reading after more than this long without one
+        starts a fresh track (scale included) instead of correcting a prediction coasted
+        through the gap, as the smoother's `max_gap_s` does; None (the paper): never.
     """
 
     variant: EkfVariant = "keypoint_replaces_prediction"
@@ -168,6 +171,7 @@ class EkfConfig:
     q_per_second: bool = False
     initial_variance_m2: float = bounded(1.0, gt=0, le=1e6)
     initial_rate_variance_m2ps2: float = bounded(1.0, gt=0, le=1e6)
+    max_gap_s: float | None = bounded(None, gt=0, le=3600)
 
 
 @dataclass(frozen=True)

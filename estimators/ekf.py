@@ -50,13 +50,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import NamedTuple, get_args
+from typing import ClassVar, NamedTuple, get_args
 
 import numpy as np
 from numpy.typing import NDArray
 
 from estimators.base import (
     MAX_READING_M,
+    Capabilities,
     EstimatorStats,
     MeasurementGuard,
     Readings,
@@ -97,7 +98,12 @@ class PaperEkf:
     Attributes:
         config: the estimator configuration (`config.ekf`, `config.gate`, noise models).
         stats: counters of used, gated, invalid and dropped readings.
+        track_restarts: tracks started afresh after more than `ekf.max_gap_s` without a
+            reading (beyond the paper, as the smoother's `max_gap_s`).
     """
+
+    # The scale needs ekf.variant keypoint_measurement (checked at construction).
+    capabilities: ClassVar[Capabilities] = Capabilities(scale=True, ego_input=True)
 
     def __init__(self, config: EstimatorConfig) -> None:
         if config.ekf.variant not in VARIANTS:
@@ -122,6 +128,8 @@ class PaperEkf:
         self._state: _State | None = None
         self._previous_keypoint_m: float | None = None
         self._last: Estimate | None = None
+        self._last_reading_t_ns: int | None = None
+        self.track_restarts = 0  # tracks started afresh after more than ekf.max_gap_s
 
     # --- what the contract tests (and a reader) need to rebuild the filter -----------------
 
@@ -178,14 +186,20 @@ class PaperEkf:
     def _forget(self) -> None:
         """Forget the state and the gate's history, not the stamps."""
         self._guard.reset(keep_stamp=True)
+        self._forget_track()
+        self._target.reset()
+        if self._ego is not None:
+            self._ego.reset()
+
+    def _forget_track(self) -> None:
+        """Forget the state and the gate's history (a new track; the target and the ego
+        input's history are kept)."""
+        self._last_reading_t_ns = None
         self._gate.reset()
         self._state = None
         self._state3 = None
         self._previous_keypoint_m = None
         self._last = None
-        self._target.reset()
-        if self._ego is not None:
-            self._ego.reset()
 
     def update(self, measurement: Measurement) -> Estimate:
         """Run one prediction and the corrections this frame's readings allow."""
@@ -207,6 +221,15 @@ class PaperEkf:
             )
         readings = self._guard.readings(measurement, keypoint_scale)
         travel_m = 0.0 if self._ego is None else self._ego.displacement_m(measurement, dt_s)
+        if readings.depth_m is not None or readings.keypoint_m is not None:
+            last, max_gap_s = self._last_reading_t_ns, self.config.ekf.max_gap_s
+            if last is not None and max_gap_s is not None and (t_ns - last) * 1e-9 > max_gap_s:
+                # Beyond the paper: after a gap with no reading the track starts afresh
+                # from this reading (as the smoother's window does), scale included,
+                # rather than correcting a prediction coasted for seconds.
+                self.track_restarts += 1
+                self._forget_track()
+            self._last_reading_t_ns = t_ns
         if self._scaled:
             estimate = self._update_scaled(t_ns, dt_s, readings, travel_m)
         elif self._state is None:

@@ -1,18 +1,31 @@
-"""The one mapping from estimator kind to class; `create` builds the configured one."""
+"""The one mapping from estimator kind to class; `create` builds the configured one and
+`capabilities` says what a kind offers, so that nothing outside `estimators/` tests a name.
+Adding an estimator touches its own module and `REGISTRY`, nothing else."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import MutableMapping
+from typing import Protocol
 
-from estimators.base import Estimator
+from estimators.base import Capabilities, Estimator
 from estimators.config import EstimatorConfig
 from estimators.ekf import PaperEkf
 from estimators.errors import UnknownEstimatorError
 from estimators.smoother import FixedLagSmoother
 
-__all__ = ["REGISTRY", "create", "known_kinds"]
+__all__ = ["REGISTRY", "EstimatorClass", "capabilities", "create", "known_kinds"]
 
-REGISTRY: Mapping[str, Callable[[EstimatorConfig], Estimator]] = {
+
+class EstimatorClass(Protocol):
+    """An estimator class: its capabilities, and a constructor from the config."""
+
+    @property
+    def capabilities(self) -> Capabilities: ...
+
+    def __call__(self, config: EstimatorConfig) -> Estimator: ...
+
+
+REGISTRY: MutableMapping[str, EstimatorClass] = {
     "ekf": PaperEkf,
     "smoother": FixedLagSmoother,
 }
@@ -22,13 +35,20 @@ def known_kinds() -> list[str]:
     return sorted(REGISTRY)
 
 
-def create(config: EstimatorConfig, kind: str | None = None) -> Estimator:
-    """The estimator `kind` names (default: `config.kind`), built from `config`."""
-    name = config.kind if kind is None else kind
+def _lookup(name: str) -> EstimatorClass:
     try:
-        factory = REGISTRY[name]
+        return REGISTRY[name]
     except KeyError:
         raise UnknownEstimatorError(
             f"unknown estimator kind {name!r}; known kinds: {', '.join(known_kinds())}"
         ) from None
-    return factory(config)
+
+
+def capabilities(kind: str) -> Capabilities:
+    """What the estimator `kind` offers (`UnknownEstimatorError` for an unknown name)."""
+    return _lookup(kind).capabilities
+
+
+def create(config: EstimatorConfig, kind: str | None = None) -> Estimator:
+    """The estimator `kind` names (default: `config.kind`), built from `config`."""
+    return _lookup(config.kind if kind is None else kind)(config)

@@ -74,7 +74,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import deque
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 import gtsam
 import numpy as np
@@ -82,6 +82,7 @@ from gtsam.symbol_shorthand import X
 from numpy.typing import NDArray
 
 from estimators.base import (
+    Capabilities,
     EstimatorStats,
     MeasurementGuard,
     Readings,
@@ -289,6 +290,8 @@ class FixedLagSmoother:
         stats: counters of used, gated, invalid and dropped readings and solver recoveries.
         track_restarts: windows started anew after more than `max_gap_s` without a reading.
     """
+
+    capabilities: ClassVar[Capabilities] = Capabilities(smoothed=True, scale=True, ego_input=True)
 
     def __init__(self, config: EstimatorConfig) -> None:
         cfg = config.smoother

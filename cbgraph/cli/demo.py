@@ -81,6 +81,7 @@ def run_sim(args: argparse.Namespace) -> int:
     from cbgraph.sim import PAPER_FRONTEND, simulate
     from cbgraph.sim.evaluate import paper_table, raw_series, run_estimator
     from cbgraph.sim.truth import write_truth_csv
+    from estimators.registry import capabilities
 
     default = load_config(config_path("default"))
     paper = load_config(config_path("paper"))
@@ -108,9 +109,9 @@ def run_sim(args: argparse.Namespace) -> int:
     with open(out / "measurements.csv", "w", newline="", encoding="utf-8") as h:
         MeasurementCsvWriter(h).write_all(measurements)
     write_truth_csv(out / "truth.csv", sim.t_ns, truth)
-    for name, estimates, smoothed in (("ekf", ekf, False), ("smoother", smoother, True)):
+    for name, estimates in (("ekf", ekf), ("smoother", smoother)):
         with open(out / f"estimates_{name}.csv", "w", newline="", encoding="utf-8") as h:
-            writer = EstimateCsvWriter(h, smoothed=smoothed)
+            writer = EstimateCsvWriter(h, smoothed=capabilities(name).smoothed)
             for e in estimates:
                 writer.write(e)
     plot = plot_distance_and_error(

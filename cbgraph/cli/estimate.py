@@ -30,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
     from cbgraph.config import load_config, with_estimator
     from cbgraph.io.atomic import atomic_text, refuse_overwriting_input
     from cbgraph.io.csv_files import EstimateCsvWriter, read_measurements
-    from estimators.registry import create
+    from estimators.registry import capabilities, create
 
     refuse_overwriting_input(args.output, args.measurements)
     config = with_estimator(load_config(args.config), args.estimator)
@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     # Written beside the target and renamed into place at the end: an interrupted run
     # leaves the previous OUT.csv as it was, never a truncated one that still parses.
     with atomic_text(args.output) as handle:
-        writer = EstimateCsvWriter(handle, smoothed=config.estimator.kind == "smoother")
+        writer = EstimateCsvWriter(handle, smoothed=capabilities(config.estimator.kind).smoothed)
         for m in data.measurements:
             writer.write(estimator.update(m))
     for cell in data.bad_cells:

@@ -153,7 +153,7 @@ def run(args: argparse.Namespace) -> int:
     from cbgraph.online.feed import ThreadedFeed
     from cbgraph.online.frontend import build_front_end
     from cbgraph.online.runner import OnlineRunner
-    from estimators.registry import create
+    from estimators.registry import capabilities, create
 
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise ValueError(f"--duration must be a positive number of seconds, got {args.duration}")
@@ -161,7 +161,8 @@ def run(args: argparse.Namespace) -> int:
     clock = MonotonicClock()
     source, front_kind = _source(args, config, clock)
     front_end = build_front_end(config, front_kind)
-    files = _Files(args.output, config.estimator.kind == "smoother") if args.output else None
+    smoothed = capabilities(config.estimator.kind).smoothed
+    files = _Files(args.output, smoothed) if args.output else None
     feed = ThreadedFeed(source)
     runner = OnlineRunner(
         feed,

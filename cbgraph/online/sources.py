@@ -34,17 +34,23 @@ def paced(
     (a replay's "capture" is its release); its `t_ns` stays the recorded stamp, so the
     estimator sees the recorded dt whatever the speed. `speed=math.inf` releases at once.
     A stamp before its predecessor by up to a second is released at once, never waited for
-    backwards; one further back (a camera restart, a looped bag) restarts the pacing from it.
+    backwards; one further back (a camera restart, a looped bag) starts a new stretch, paced
+    from one interval (the last one seen) after the previous release.
     """
     if not speed > 0:
         raise ValueError(f"replay speed must be positive, got {speed}")
     t0: int | None = None
     base = 0
     previous_ns: int | None = None
+    last_due: int | None = None
+    last_step_ns = 0
     for item in items:
         t_ns = int(stamp_ns(item))
         if previous_ns is not None and t_ns < previous_ns - _RESTART_NS:
-            t0, start_ns = None, None  # a new stream: paced from now
+            t0 = None  # a new stream
+            start_ns = None if last_due is None else last_due + max(last_step_ns, 1)
+        elif previous_ns is not None and t_ns > previous_ns:
+            last_step_ns = round((t_ns - previous_ns) / speed) if not math.isinf(speed) else 0
         previous_ns = t_ns
         if t0 is None:
             t0 = t_ns
@@ -54,6 +60,7 @@ def paced(
             continue
         due = base + round((t_ns - t0) / speed)
         clock.sleep_until_ns(due)
+        last_due = due
         yield Arrival(frame=item, t_ns=t_ns, capture_ns=due)
 
 

@@ -28,6 +28,7 @@ import numpy as np
 from cbgraph.errors import InputError
 from cbgraph.io.json_files import write_json
 from estimators.records import Measurement
+from estimators.registry import capabilities
 
 __all__ = ["RunOutputs", "RunResult", "TableRow", "run_offline", "run_sample_demo"]
 
@@ -169,7 +170,7 @@ class _Outputs:
             self._frames_handle = frames
             for kind in kinds:
                 self.estimates[kind] = EstimateCsvWriter(
-                    self._open(outputs.estimates_csv(kind)), smoothed=kind == "smoother"
+                    self._open(outputs.estimates_csv(kind)), smoothed=capabilities(kind).smoothed
                 )
                 self.bags[kind] = EstimateBagWriter(outputs.bag(kind), storage=bag_storage)  # type: ignore[arg-type]
         except BaseException:
@@ -497,7 +498,7 @@ def _table(
     rows = [row("keypoint (monocular)", kp), row("depth (S-H line)", dp)]
     for kind, es in estimates.items():
         rows.append(row(f"{kind} (online)", online_series(es[:n]).distance_m))
-        if kind == "smoother":
+        if capabilities(kind).smoothed:
             rows.append(
                 row(f"{kind} (smoothed, fixed lag)", smoothed_series(es[:n], t_ns).distance_m)
             )
@@ -532,8 +533,8 @@ def _plot(
     }
     for kind, es in estimates.items():
         series[kind] = online_series(es[:n]).distance_m
-        if kind == "smoother":
-            series["smoother (smoothed)"] = smoothed_series(es[:n], t_ns).distance_m
+        if capabilities(kind).smoothed:
+            series[f"{kind} (smoothed)"] = smoothed_series(es[:n], t_ns).distance_m
     t_s = (t_ns - t_ns[0]) * 1e-9
     plot_distance_and_error(outputs.plot_png, t_s, truth, series, title="C-B distance")
 

@@ -39,6 +39,7 @@ estimator:
   # bench/results/accuracy.md (paper.yaml keeps the paper's own).
   ekf:
     variant: keypoint_measurement
+    max_gap_s: 2.0                 # beyond the paper: a new track after 2 s without a reading
   smoother:
     backend: incremental
     lag_s: 1.0

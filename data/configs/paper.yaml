@@ -29,6 +29,7 @@ estimator:
     q_p_m2: 0.02
     q_v_m2ps2: 0.8
     q_per_second: false
+    max_gap_s: null      # beyond the paper (a new track after a gap): off, as published
 # The paper's front end: eq. 1 monocular model, mean depth of the S-H line pixels, the
 # estimator's constant noise (no per-frame sigmas).
 frontend:

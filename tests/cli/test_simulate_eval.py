@@ -13,6 +13,7 @@ from cbgraph.cli.main import main
 from cbgraph.errors import InputError
 from cbgraph.io.csv_files import read_measurements
 from cbgraph.sim.truth import read_truth_csv
+from estimators.registry import REGISTRY, capabilities
 
 
 def test_eval_hand_worked(tmp_path: Path) -> None:
@@ -57,7 +58,7 @@ def test_simulate_estimate_eval_chain(tmp_path: Path, capsys: pytest.CaptureFixt
     t_ns, truth_m = read_truth_csv(out / "truth.csv")
     assert len(measurements) == t_ns.size == 151  # 5 s at 30 Hz, both ends
     assert [m.t_ns for m in measurements] == t_ns.tolist()
-    for kind in ("ekf", "smoother"):
+    for kind in sorted(REGISTRY):
         est = tmp_path / f"{kind}.csv"
         assert main(["estimate", "--estimator", kind, "--measurements", str(out / "measurements.csv"), "--output", str(est)]) == 0
         capsys.readouterr()
@@ -66,4 +67,4 @@ def test_simulate_estimate_eval_chain(tmp_path: Path, capsys: pytest.CaptureFixt
         assert figures["frames"] == 151 and figures["frames_without_truth"] == 0
         # A person within 0.5-7 m and a working estimator: well under a metre of RMSE.
         assert 0 < figures["online"]["rmse_cm"] < 100
-        assert ("smoothed" in figures) == (kind == "smoother")
+        assert ("smoothed" in figures) == capabilities(kind).smoothed

@@ -16,11 +16,11 @@ import pytest
 from estimators.base import EstimatorStats
 from estimators.config import EkfConfig, EstimatorConfig, GateConfig, ScaleConfig, SmootherConfig
 from estimators.records import Measurement
-from estimators.registry import create
+from estimators.registry import REGISTRY, capabilities, create
 from estimators.scale import EgoInput
 
 MS = 1_000_000
-EGO_KINDS = ["ekf", "smoother"]
+EGO_KINDS = [k for k in sorted(REGISTRY) if capabilities(k).ego_input]
 
 
 def ego_config(kind: str, use_ego: bool = True) -> EstimatorConfig:

@@ -7,6 +7,7 @@ Unless a test says otherwise: P0 = diag(1, 1), Q = diag(0.02, 0.8) per step, R_d
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 
@@ -438,3 +439,20 @@ def test_unknown_variant_is_rejected() -> None:
         ),
     ):
         make_ekf("magic")
+
+
+def test_a_reading_after_max_gap_starts_a_fresh_track() -> None:
+    """Beyond the paper (ekf.max_gap_s): the 3.1 s gap above, with max_gap_s = 2 s, is a new
+    track from the next reading, not a correction of a prediction coasted through it."""
+    ekf = PaperEkf(dataclasses.replace(EstimatorConfig(kind="ekf"), ekf=EkfConfig(max_gap_s=2.0)))
+    ekf.update(Measurement(t_ns=0, depth_m=5.0))
+    ekf.update(Measurement(t_ns=100 * MS, depth_m=5.0))
+    ekf.update(Measurement(t_ns=1_100 * MS))  # no reading: coasting, 1 s
+    est = ekf.update(Measurement(t_ns=3_200 * MS, depth_m=6.0))
+    # Initialised from the reading: p = 6.0, v = 0, P = diag(initial variances).
+    assert (est.distance_m, est.rate_mps) == (6.0, 0.0)
+    assert est.variance_m2 == EstimatorConfig().ekf.initial_variance_m2
+    assert ekf.track_restarts == 1
+    # 2.0 s after the last reading exactly is no gap yet.
+    ekf.update(Measurement(t_ns=5_200 * MS, depth_m=6.0))
+    assert ekf.track_restarts == 1

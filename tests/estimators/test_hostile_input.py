@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from cbgraph.config import load_config
-from estimators.base import MAX_EGO_MPS, MAX_SIGMA_M, MIN_SIGMA_M
+from estimators.base import MAX_EGO_MPS, MAX_READING_M, MAX_SIGMA_M, MIN_SIGMA_M
 from estimators.config import EstimatorConfig
 from estimators.records import Estimate, Measurement
 from estimators.registry import REGISTRY, create
@@ -26,8 +27,9 @@ FRAME_NS = 33_333_333  # 30 Hz
 EXTREME = [math.nan, math.inf, -math.inf, 0.0, -0.0, -3.0, 1e-300, 1e-160, 1e-12, 1e6, 1e154, 1e300]
 readings = st.one_of(
     st.none(),
-    st.sampled_from(EXTREME),
+    st.sampled_from([*EXTREME, 0.011, 0.999 * MAX_READING_M, 2 * MAX_READING_M]),
     st.floats(0.3, 15.0),
+    st.floats(15.0, MAX_READING_M),  # plausible numbers, absurd for a person
 )
 sigmas = st.one_of(
     st.none(),
@@ -107,7 +109,8 @@ CASES = [(kind, extended) for kind in sorted(REGISTRY) for extended in (False, T
 
 @pytest.mark.parametrize(("kind", "extended"), CASES)
 @settings(
-    max_examples=120,
+    # CBGRAPH_FUZZ_EXAMPLES=2000 for a long local run; CI draws 120 per case.
+    max_examples=int(os.environ.get("CBGRAPH_FUZZ_EXAMPLES", "120")),
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )

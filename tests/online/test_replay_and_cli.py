@@ -27,6 +27,18 @@ def test_paced_keeps_stamps_and_divides_the_waits() -> None:
         list(paced(stamps, lambda t: t, clock, speed=0.0))
 
 
+def test_paced_restarts_after_a_camera_restart() -> None:
+    """Stamps 4 s back: a new stretch one interval after the last release (it used to be
+    released at once, so the replay's newest-frame feed skipped frames and ended early)."""
+    clock = ManualClock(1_000)
+    stamps = [5_000_000_000, 5_100_000_000, 1_000_000_000, 1_100_000_000, 1_050_000_000]
+    got = list(paced(stamps, lambda t: t, clock, speed=1.0))
+    assert [a.t_ns for a in got] == stamps
+    step = 100_000_000
+    # The last stamp is 50 ms back, not a restart: released at once, never waited for.
+    assert [a.capture_ns - 1_000 for a in got] == [0, step, 2 * step, 3 * step, int(2.5 * step)]
+
+
 @pytest.mark.slow
 def test_sample_bag_replayed_through_the_network(tmp_path: Path) -> None:
     os.environ.setdefault("YOLO_OFFLINE", "1")

@@ -16,9 +16,9 @@ from cbgraph.online.records import OnlineOutput, grow_stale
 from cbgraph.online.runner import OnlineRunner
 from estimators.config import EstimatorConfig
 from estimators.records import Estimate
-from estimators.registry import create
+from estimators.registry import REGISTRY, create
 
-KINDS = ["ekf", "smoother"]
+KINDS = sorted(REGISTRY)
 MS = 1_000_000
 
 

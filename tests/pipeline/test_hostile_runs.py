@@ -86,17 +86,7 @@ def test_a_camera_restart_resets_the_estimators_and_keeps_every_frame(
 ) -> None:
     """16 of 31 frames used to be dropped, said only in summary.json."""
     bag = tmp_path / "restart"
-    h, w = SMALL.height_px, SMALL.width_px
-    with RecordingWriter(bag, "mcap") as writer:
-        log_ns = T0
-        writer.write_camera_info(T0 - 200 * 10**9, SMALL)
-        for segment, base in enumerate((T0, T0 - 100 * 10**9)):
-            for k in range(15 if segment == 0 else 16):
-                t, log_ns = base + k * PERIOD, log_ns + PERIOD
-                color = writer.image_msg(t, np.full((h, w, 3), 90, np.uint8), "bgr8", FRAME_ID)
-                depth = writer.image_msg(t, np.full((h, w), 3000, np.uint16), "16UC1", FRAME_ID)
-                writer.write(writer.topics["color"], log_ns, color)
-                writer.write(writer.topics["depth"], log_ns, depth)
+    write_restart_bag(bag)
     out = tmp_path / "out"
     argv = ["run", "--input", str(bag), "--output", str(out), "--no-progress"]
     assert main([*argv, "--estimator", "ekf", "--estimator", "smoother"]) == 0
@@ -108,6 +98,53 @@ def test_a_camera_restart_resets_the_estimators_and_keeps_every_frame(
     assert counts["out_of_order_color"] == 0
     for kind in ("ekf", "smoother"):
         assert len(rows(out / f"estimates_{kind}.csv")) == 31
+
+
+def write_restart_bag(path: Path) -> None:
+    """15 frames, then a camera restart: header stamps start again 100 s earlier while the
+    recorder's log time goes on, as in a real recording; 16 frames after it."""
+    h, w = SMALL.height_px, SMALL.width_px
+    with RecordingWriter(path, "mcap") as writer:
+        log_ns = T0
+        writer.write_camera_info(T0 - 200 * 10**9, SMALL)
+        for segment, base in enumerate((T0, T0 - 100 * 10**9)):
+            for k in range(15 if segment == 0 else 16):
+                t, log_ns = base + k * PERIOD, log_ns + PERIOD
+                color = writer.image_msg(t, np.full((h, w, 3), 90, np.uint8), "bgr8", FRAME_ID)
+                depth = writer.image_msg(t, np.full((h, w), 3000, np.uint16), "16UC1", FRAME_ID)
+                writer.write(writer.topics["color"], log_ns, color)
+                writer.write(writer.topics["depth"], log_ns, depth)
+
+
+def test_the_online_replay_goes_on_through_a_camera_restart(tmp_path: Path) -> None:
+    """The replay used to end silently at the restart (every later frame out of order)."""
+    from cbgraph.config import load_config
+    from cbgraph.online.clock import ManualClock
+    from cbgraph.online.feed import ScheduledFeed
+    from cbgraph.online.frontend import VisionFrontEnd
+    from cbgraph.online.runner import OnlineRunner
+    from cbgraph.online.sources import BagReplaySource
+    from estimators.registry import create
+
+    bag = tmp_path / "restart"
+    write_restart_bag(bag)
+    config = load_config()
+    source = BagReplaySource(bag, ManualClock(), speed=1.0, source_config=config.source)
+    clock = ManualClock()  # the network's time is not on this clock: nothing is skipped
+    outputs: list[object] = []
+    runner = OnlineRunner(
+        ScheduledFeed(iter(source), clock),
+        VisionFrontEnd(config),
+        create(config.estimator),
+        config=config.online,
+        clock=clock,
+        sinks=[outputs.append],
+    )
+    runner.run()
+    frames = [o.frame_t_ns for o in outputs if o.frame_t_ns is not None]  # type: ignore[attr-defined]
+    assert len(frames) == 31
+    assert runner.telemetry.counters()["stamp_resets"] == 1
+    assert "stamp_resets 1" in runner.report()
 
 
 def _wait_for_rows(path: Path, n: int, process: subprocess.Popen[str], timeout_s: float) -> None:
