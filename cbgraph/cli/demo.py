@@ -10,8 +10,13 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-__all__ = ["register", "run"]
+if TYPE_CHECKING:
+    from cbgraph.config import Config
+    from cbgraph.pipeline.offline import RunResult
+
+__all__ = ["register", "run", "run_sample_demo"]
 
 DEFAULT_SCENARIO = "discrete"
 
@@ -63,7 +68,6 @@ def run(args: argparse.Namespace) -> int:
 
 def run_sample(args: argparse.Namespace) -> int:
     from cbgraph.cli.run import print_result
-    from cbgraph.pipeline.offline import run_sample_demo
 
     if args.scenario != DEFAULT_SCENARIO or args.seed != 0 or args.max_seconds is not None:
         print("note: --scenario, --seed and --max-seconds apply to --source sim only")
@@ -140,3 +144,45 @@ def run_sim(args: argparse.Namespace) -> int:
         f"{out / 'estimates_ekf.csv'}, {out / 'estimates_smoother.csv'}"
     )
     return 0
+
+
+def run_sample_demo(
+    output_dir: Path | str,
+    *,
+    config: Config | None = None,
+    progress: bool = True,
+    max_frames: int | None = None,
+) -> RunResult:
+    """The README's main job: make the sample recording (once) in `output_dir/sample`, then
+    run the real front end and both estimators (EKF and smoother) over it into
+    `output_dir/run`. Returns the run's result (its table, counts and outputs). Here, with
+    the other entry points, because it composes configs (`cbgraph.config`), which the
+    pipeline below it does not import (docs/architecture.md)."""
+    from cbgraph.config import load_config
+    from cbgraph.paths import config_path
+    from cbgraph.pipeline.offline import RunOutputs, run_offline
+    from cbgraph.sample.make import make_sample, sample_path
+
+    output_dir = Path(output_dir)
+    cfg = config if config is not None else load_config()
+    paper = load_config(config_path("paper"))
+    bag = sample_path(output_dir / "sample")
+    if not bag.exists():
+        make_sample(output_dir / "sample")
+    run_dir = output_dir / "run"
+    kinds = ("ekf", "smoother")
+    if (run_dir / "summary.json").exists():
+        # A previous demo's outputs: its bags are replaced (rosbags never overwrites one).
+        import shutil
+
+        for kind in kinds:
+            shutil.rmtree(RunOutputs(run_dir, kinds).bag(kind), ignore_errors=True)
+    return run_offline(
+        cfg,
+        bag,
+        run_dir,
+        kinds=kinds,
+        progress=progress,
+        max_frames=max_frames,
+        estimator_configs={"ekf": paper.estimator},
+    )

@@ -1,7 +1,8 @@
 """The whole pipeline over a recording: bag -> front end -> estimator(s) -> sinks.
 
 One front-end pass feeds every requested estimator the same `Measurement` stream, so
-`run_sample_demo` compares the EKF and the smoother on the same frames. Outputs go to one
+`cbgraph demo` (`cbgraph.cli.demo.run_sample_demo`) compares the EKF and the smoother on
+the same frames. Outputs go to one
 directory and are written frame by frame (CSV rows flushed, the bags closed in a
 `finally`), so a run that fails half-way leaves valid outputs of the frames so far, and a
 `summary.json` that says it did not complete and why.
@@ -30,7 +31,7 @@ from cbgraph.io.json_files import write_json
 from estimators.records import Measurement
 from estimators.registry import capabilities
 
-__all__ = ["RunOutputs", "RunResult", "TableRow", "run_offline", "run_sample_demo"]
+__all__ = ["RunOutputs", "RunResult", "TableRow", "run_offline"]
 
 
 @dataclass(frozen=True)
@@ -537,42 +538,3 @@ def _plot(
             series[f"{kind} (smoothed)"] = smoothed_series(es[:n], t_ns).distance_m
     t_s = (t_ns - t_ns[0]) * 1e-9
     plot_distance_and_error(outputs.plot_png, t_s, truth, series, title="C-B distance")
-
-
-def run_sample_demo(
-    output_dir: Path | str,
-    *,
-    config: Any = None,
-    progress: bool = True,
-    max_frames: int | None = None,
-) -> RunResult:
-    """The README's main job: make the sample recording (once) in `output_dir/sample`, then
-    run the real front end and both estimators (EKF and smoother) over it into
-    `output_dir/run`. Returns the run's result (its table, counts and outputs)."""
-    from cbgraph.config import load_config
-    from cbgraph.paths import config_path
-    from cbgraph.sample.make import make_sample, sample_path
-
-    output_dir = Path(output_dir)
-    cfg = config if config is not None else load_config()
-    paper = load_config(config_path("paper"))
-    bag = sample_path(output_dir / "sample")
-    if not bag.exists():
-        make_sample(output_dir / "sample")
-    run_dir = output_dir / "run"
-    kinds = ("ekf", "smoother")
-    if (run_dir / "summary.json").exists():
-        # A previous demo's outputs: its bags are replaced (rosbags never overwrites one).
-        import shutil
-
-        for kind in kinds:
-            shutil.rmtree(RunOutputs(run_dir, kinds).bag(kind), ignore_errors=True)
-    return run_offline(
-        cfg,
-        bag,
-        run_dir,
-        kinds=kinds,
-        progress=progress,
-        max_frames=max_frames,
-        estimator_configs={"ekf": paper.estimator},
-    )

@@ -29,19 +29,21 @@ import math
 from collections import Counter
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from cbgraph.camera import CameraIntrinsics
-from cbgraph.config import Config
 from cbgraph.control import ControlConfig, FollowController, VelocityCommand
 from cbgraph.frontend.config import FrontendConfig
 from cbgraph.frontend.shline import ShLineMissing, sh_line_from_keypoints
 from cbgraph.sim.body import keypoints_camera_m, torso_half_width_m
+from cbgraph.sim.config import SimConfig
 from cbgraph.sim.depth import render_depth
 from cbgraph.sim.run import PAPER_FRONTEND, SimFrame, SimRun, camera_for, measurement_from_frame
 from cbgraph.sim.scenarios import OUTDOOR_SCENARIOS, Trajectory, make_trajectory
+from estimators.config import EstimatorConfig
 from estimators.records import Estimate, Measurement
 from estimators.registry import create, known_kinds
 
@@ -68,6 +70,20 @@ TRUTH = "truth"
 # Random streams of the closed loop's own per-frame draws, offset from SimRun's (0..8) so
 # that a seed gives the same person, jitter and depth errors as the open-loop run.
 _DETECT, _CONF, _MOTION = 100, 101, 102
+
+
+class LoopConfig(Protocol):
+    """The sections a closed loop needs (a `cbgraph.config.Config` has them all); a protocol,
+    so that the simulation does not import the composed config that imports it."""
+
+    @property
+    def estimator(self) -> EstimatorConfig: ...
+
+    @property
+    def control(self) -> ControlConfig: ...
+
+    @property
+    def sim(self) -> SimConfig: ...
 
 
 def estimator_kinds() -> list[str]:
@@ -351,7 +367,7 @@ def _truth_estimate(t_ns: int, distance_m: float, rate_mps: float) -> Estimate:
 
 
 def run_closed_loop(
-    config: Config,
+    config: LoopConfig,
     trajectory: Trajectory,
     *,
     estimator: str | None = None,
@@ -458,7 +474,7 @@ def run_closed_loop(
 
 
 def simulate_follow(
-    config: Config,
+    config: LoopConfig,
     scenario: str = "outdoor_walk",
     *,
     estimator: str | None = None,

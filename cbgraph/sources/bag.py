@@ -37,6 +37,7 @@ from cbgraph.sources.images import decode_color, decode_depth_m
 from cbgraph.sources.registration import (
     Registration,
     librealsense_registration,
+    register_depth_to_color,
     stream_prefix,
 )
 
@@ -520,8 +521,6 @@ class BagSource:
     def _register(
         self, depth_m: NDArray[np.float32], color: CameraIntrinsics, shape: tuple[int, int]
     ) -> NDArray[np.float32]:
-        from cbgraph.frontend.measurement import register_depth_to_color
-
         reg = self.registration
         assert reg is not None
         d = reg.depth_intrinsics

@@ -16,6 +16,9 @@ The file format (librealsense `src/media/ros/ros_writer.cpp`, `ros_file_format.h
   color_T_depth = color_T_ref @ inv(depth_T_ref).
 - a librealsense recording holds `/file_version` (std_msgs/UInt32).
 
+`register_depth_to_color` re-projects such depth into the colour camera (what RealSense's
+`rs2::align` does); the bag source applies it, and anyone with unaligned depth can.
+
 Lens distortion in camera_info is not applied (pinhole registration; D400 depth is
 undistorted and D435 colour coefficients are zero).
 """
@@ -38,6 +41,7 @@ __all__ = [
     "FILE_VERSION_TOPIC",
     "Registration",
     "librealsense_registration",
+    "register_depth_to_color",
     "stream_prefix",
     "transform_matrix",
 ]
@@ -164,3 +168,88 @@ def librealsense_registration(
         color_T_depth,
         (info_topic, depth_tf[group], color_tf[group]),
     )
+
+
+def _as_matrix(
+    name: str, value: NDArray[np.floating], shape: tuple[int, int]
+) -> NDArray[np.float64]:
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
+    return arr
+
+
+def register_depth_to_color(
+    depth_m: NDArray[np.floating],
+    depth_K: NDArray[np.floating],
+    color_K: NDArray[np.floating],
+    color_T_depth: NDArray[np.floating],
+    color_shape: tuple[int, int],
+) -> NDArray[np.float64]:
+    """Depth re-projected into the colour camera, pixel for pixel, metres (0 = no depth).
+
+    Each valid depth pixel is back-projected with `depth_K`, moved by `color_T_depth`
+    (4x4, depth frame to colour frame, metres) and its footprint (the projections of its
+    two opposite corners) is filled in the colour image; where footprints overlap the
+    nearest depth wins (a z-buffer). This is what RealSense's `rs2::align` does.
+
+    Args:
+        depth_m: (h, w) depth, metres, 0 or NaN = invalid.
+        depth_K, color_K: 3x3 intrinsic matrices, pixels.
+        color_T_depth: 4x4 rigid transform from the depth to the colour camera frame.
+        color_shape: (H, W) of the colour image.
+    """
+    depth = np.asarray(depth_m, dtype=np.float64)
+    if depth.ndim != 2:
+        raise ValueError(f"depth image must be 2-D (H, W), got shape {depth.shape}")
+    Kd = _as_matrix("depth_K", depth_K, (3, 3))
+    Kc = _as_matrix("color_K", color_K, (3, 3))
+    T = _as_matrix("color_T_depth", color_T_depth, (4, 4))
+    H, W = int(color_shape[0]), int(color_shape[1])
+    v, u = np.nonzero(np.isfinite(depth) & (depth > 0))
+    z = depth[v, u]
+    out = np.full(H * W, np.inf)
+    if z.size:
+        corners = []
+        for du in (-0.5, 0.5):
+            # Back-project the pixel corner at depth z, move to the colour frame, project.
+            x = (u + du - Kd[0, 2]) / Kd[0, 0] * z
+            y = (v + du - Kd[1, 2]) / Kd[1, 1] * z
+            p = T[:3, :3] @ np.vstack([x, y, z]) + T[:3, 3:4]
+            zc = p[2]
+            corners.append((Kc[0, 0] * p[0] / zc + Kc[0, 2], Kc[1, 1] * p[1] / zc + Kc[1, 2], zc))
+        (x0, y0, z0), (x1, y1, z1) = corners
+        zc = (z0 + z1) / 2.0
+        front = zc > 0
+        # Colour pixel j (centre j, spanning [j - 0.5, j + 0.5)) is filled when its centre
+        # lies in the footprint [lo, hi): j = ceil(lo) .. ceil(hi) - 1.
+        eps = 1e-9
+        cx0 = np.ceil(np.minimum(x0, x1) - eps).astype(np.int64)
+        cx1 = np.ceil(np.maximum(x0, x1) - eps).astype(np.int64) - 1
+        cy0 = np.ceil(np.minimum(y0, y1) - eps).astype(np.int64)
+        cy1 = np.ceil(np.maximum(y0, y1) - eps).astype(np.int64) - 1
+        # A footprint with no pixel centre inside still fills the pixel its centre falls in.
+        mx = np.rint((x0 + x1) / 2.0).astype(np.int64)
+        my = np.rint((y0 + y1) / 2.0).astype(np.int64)
+        small_x, small_y = cx1 < cx0, cy1 < cy0
+        cx0[small_x], cx1[small_x] = mx[small_x], mx[small_x]
+        cy0[small_y], cy1[small_y] = my[small_y], my[small_y]
+        span_x = int(np.max(cx1 - cx0)) + 1 if front.any() else 0
+        span_y = int(np.max(cy1 - cy0)) + 1 if front.any() else 0
+        span_x, span_y = min(span_x, 16), min(span_y, 16)
+        for dy in range(span_y):
+            for dx in range(span_x):
+                cols = cx0 + dx
+                rows = cy0 + dy
+                ok = (
+                    front
+                    & (cols <= cx1)
+                    & (rows <= cy1)
+                    & (cols >= 0)
+                    & (cols < W)
+                    & (rows >= 0)
+                    & (rows < H)
+                )
+                np.minimum.at(out, rows[ok] * W + cols[ok], zc[ok])
+    out[~np.isfinite(out)] = 0.0
+    return out.reshape(H, W)

@@ -14,9 +14,9 @@ from cbgraph.frontend.errors import InputError
 from cbgraph.frontend.measurement import (
     MeasurementBuilder,
     PersonObservation,
-    register_depth_to_color,
 )
 from cbgraph.frontend.monocular import MonocularConfig
+from cbgraph.sources.registration import register_depth_to_color
 from estimators.config import DepthNoiseConfig
 
 K = CameraIntrinsics(640, 480, 500.0, 500.0, 320.0, 240.0)

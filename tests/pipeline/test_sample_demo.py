@@ -14,7 +14,7 @@ os.environ.setdefault("YOLO_OFFLINE", "1")
 
 @pytest.mark.slow
 def test_sample_demo(tmp_path: Path) -> None:
-    from cbgraph.pipeline.offline import run_sample_demo
+    from cbgraph.cli.demo import run_sample_demo
 
     result = run_sample_demo(tmp_path, progress=False)
     c = result.counts
