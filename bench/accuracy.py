@@ -51,7 +51,7 @@ from cbgraph.sim import PAPER_FRONTEND, SCENARIOS, simulate  # noqa: E402
 from cbgraph.sim.evaluate import paper_table, raw_series, run_estimator  # noqa: E402
 from estimators.config import DepthNoiseConfig, EkfVariant, EstimatorConfig, GateKind  # noqa: E402
 from estimators.noise import depth_sigma_m  # noqa: E402
-from estimators.registry import capabilities  # noqa: E402
+from estimators.registry import capabilities, known_kinds  # noqa: E402
 
 # The paper's Tables I-III (cm): |mean error|, RMSE, std for keypoint / depth / fused.
 PAPER_RESULTS_CM = {
@@ -94,6 +94,7 @@ class Method:
     raw: str | None = None  # "keypoint" | "depth"
     frontend: str = "paper"  # "paper" | "default"
     outputs: tuple[str, ...] = ("online",)
+    name: str | None = None  # the stem of each output's label (default: `label`)
 
 
 def methods(paper: EstimatorConfig, default: EstimatorConfig) -> list[Method]:
@@ -118,16 +119,28 @@ def methods(paper: EstimatorConfig, default: EstimatorConfig) -> list[Method]:
             cfg,
             frontend="default",
             outputs=("online", "smoothed"),
+            name=f"smoother {HEADLINE_LAG_S:g} s",
         )
     )
+    # Any other registered estimator, with default.yaml's settings: a new one shows up in
+    # the tables without this file knowing its name.
+    listed = {m.config.kind for m in out if m.config is not None}
+    for kind in known_kinds():
+        if kind not in listed:
+            smoothed = capabilities(kind).smoothed
+            outputs = ("online", "smoothed") if smoothed else ("online",)
+            config = replace(default, kind=kind)
+            out.append(Method(f"{kind} (default.yaml)", config, outputs=outputs))
     return out
 
 
 def output_label(m: Method, output: str) -> str:
-    if m.config is not None and capabilities(m.config.kind).smoothed:
-        lag = m.config.smoother.lag_s
-        return smoother_label(lag, output, m.frontend)
-    return m.label
+    """`smoother 1 s (online)`, `smoother 1 s (smoothed, default front end)`: a method with
+    several outputs names each; one with a single output is its label."""
+    if len(m.outputs) == 1:
+        return m.label
+    fe = "" if m.frontend == "paper" else ", default front end"
+    return f"{m.name or m.label} ({output}{fe})"
 
 
 @dataclass
@@ -238,6 +251,8 @@ def report(
     elapsed_s: float,
 ) -> str:
     labels = list(dict.fromkeys(label for (_, label) in pools))
+    # Other registered estimators (`methods`: "<kind> (default.yaml)").
+    others = [label for label in labels if "(default.yaml)" in label]
     on1 = smoother_label(HEADLINE_LAG_S, "online")
     sm1 = smoother_label(HEADLINE_LAG_S, "smoothed")
 
@@ -327,6 +342,7 @@ def report(
             ["keypoint only", "depth only", PAPER_EKF]
             + [smoother_label(lag, o) for o in ("online", "smoothed") for lag in LAGS_S]
             + [smoother_label(HEADLINE_LAG_S, o, "default") for o in ("online", "smoothed")]
+            + others
         )
         lines.append(paper_table([(label, stats(s, label)) for label in show]))
         if s in PAPER_RESULTS_CM:
@@ -457,6 +473,7 @@ def report(
         + [x for x in labels if x.startswith("ekf ") and "chi2" in x]
         + [smoother_label(lag, o) for o in ("online", "smoothed") for lag in LAGS_S]
         + [smoother_label(HEADLINE_LAG_S, o, "default") for o in ("online", "smoothed")]
+        + others
     ):
         est = np.concatenate([pools[(s, label)].cat("est") for s in scenarios])
         var = np.concatenate([pools[(s, label)].cat("var") for s in scenarios])

@@ -85,7 +85,7 @@ def truth_lookup(csv_path: Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 def bench_loop(device: str, seconds: float) -> dict:
-    from cbgraph.online.frontend import VisionFrontEnd
+    from cbgraph.online.frontend import CameraFrontEnd
     from cbgraph.online.sources import BagReplaySource
     from cbgraph.sample.make import make_sample
 
@@ -100,7 +100,7 @@ def bench_loop(device: str, seconds: float) -> dict:
         }
         for mode in ("lockstep", "realtime"):
             clock = MonotonicClock()
-            front = VisionFrontEnd(config)
+            front = CameraFrontEnd(config)
             source = BagReplaySource(info.bag, clock, speed=1.0, source_config=config.source)
             # Warm the network up (first-call setup is not the loop's steady state).
             first = next(iter(source.bag))

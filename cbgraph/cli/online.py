@@ -83,12 +83,13 @@ class _Files:
         self.directory = directory
         self._handles: list[IO[str]] = [
             open(directory / name, "w", newline="", encoding="utf-8")  # noqa: SIM115 (closed in `close`)
-            for name in ("estimates.csv", "outputs.csv")
+            for name in ("estimates.csv", "outputs.csv", "measurements.csv")
         ]
         self.estimates = EstimateCsvWriter(self._handles[0], smoothed=smoothed)
         self._outputs = csv.writer(self._handles[1], lineterminator="\n")
         self._outputs.writerow(OUTPUT_COLUMNS)
-        self.MeasurementCsvWriter = MeasurementCsvWriter
+        # The ego column always: a live source may or may not carry the drone's velocity.
+        self.measurements = MeasurementCsvWriter(self._handles[2], with_ego=True)
 
     def output(self, out: Any) -> None:
         e = out.estimate
@@ -100,6 +101,8 @@ class _Files:
         )
         if fresh_frame:
             self.estimates.write(e)
+            if out.measurement is not None:
+                self.measurements.write(out.measurement)
         self._outputs.writerow(
             [
                 out.emitted_ns,
@@ -192,5 +195,8 @@ def run(args: argparse.Namespace) -> int:
             write_json(args.output / "telemetry.json", summary)
         print(runner.report())
         if files is not None:
-            print(f"wrote {files.directory}/estimates.csv, outputs.csv, telemetry.json")
+            print(
+                f"wrote {files.directory}/measurements.csv, estimates.csv, outputs.csv, "
+                "telemetry.json"
+            )
     return 0

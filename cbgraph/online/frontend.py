@@ -1,6 +1,6 @@
 """Front ends for the online loop (the `runner.FrontEnd` protocol) over the team's front end.
 
-- `VisionFrontEnd`: camera frames (`cbgraph.sources.bag.Frame`: bag replay, RealSense, ROS)
+- `CameraFrontEnd`: camera frames (`cbgraph.sources.bag.Frame`: bag replay, RealSense, ROS)
   through `cbgraph.frontend.runner.VisionFrontend` (pose network, tracking, target lock,
   S-H line, depth), which times its network calls and raises their failures as
   `NetworkError`.
@@ -17,10 +17,10 @@ from cbgraph.online.errors import NetworkError
 from cbgraph.online.runner import FrontEnd, MeasurementFrontEnd
 from estimators.records import Measurement
 
-__all__ = ["SimFrameFrontEnd", "VisionFrontEnd", "build_front_end"]
+__all__ = ["CameraFrontEnd", "SimFrameFrontEnd", "build_front_end"]
 
 
-class VisionFrontEnd:
+class CameraFrontEnd:
     """`VisionFrontend` per frame.
 
     Args:
@@ -93,7 +93,7 @@ class SimFrameFrontEnd:
 def build_front_end(config: Any, kind: str = "camera") -> FrontEnd:
     """The front end for a source kind: `camera` (real images), `sim_frames`, `measurements`."""
     if kind == "camera":
-        return VisionFrontEnd(config)
+        return CameraFrontEnd(config)
     if kind == "sim_frames":
         return SimFrameFrontEnd(config)
     if kind == "measurements":

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass, replace
 from typing import Literal
 
-from estimators.records import Estimate
+from estimators.records import Estimate, Measurement
 
 __all__ = ["REASONS", "OnlineOutput", "Reason", "grow_stale"]
 
@@ -52,6 +52,8 @@ class OnlineOutput:
         stale: True when the distance must not be used as a current reading.
         reason: why it is stale (see `REASONS`), "" when fresh.
         frame_t_ns: stamp of the frame that triggered this output (None for `no_frames`).
+        measurement: what the front end measured in that frame, when it got that far (None
+            for a fault before or inside the front end).
     """
 
     estimate: Estimate
@@ -60,6 +62,7 @@ class OnlineOutput:
     stale: bool
     reason: Reason = ""
     frame_t_ns: int | None = None
+    measurement: Measurement | None = None
 
     def __post_init__(self) -> None:
         if self.stale == (self.reason == ""):

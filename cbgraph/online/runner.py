@@ -251,6 +251,7 @@ class OnlineRunner:
             stale=reason != "",
             reason=reason,
             frame_t_ns=arrival.t_ns,
+            measurement=measurement,
         )
         for sink in self.sinks:
             sink(output)

@@ -43,7 +43,7 @@ def test_paced_restarts_after_a_camera_restart() -> None:
 def test_sample_bag_replayed_through_the_network(tmp_path: Path) -> None:
     os.environ.setdefault("YOLO_OFFLINE", "1")
     from cbgraph.config import load_config
-    from cbgraph.online.frontend import VisionFrontEnd
+    from cbgraph.online.frontend import CameraFrontEnd
     from cbgraph.sample.make import make_sample
     from estimators.registry import create
 
@@ -54,7 +54,7 @@ def test_sample_bag_replayed_through_the_network(tmp_path: Path) -> None:
     outputs = []
     runner = OnlineRunner(
         ScheduledFeed(iter(source), loop_clock),
-        VisionFrontEnd(config),
+        CameraFrontEnd(config),
         create(config.estimator),
         config=config.online,
         clock=loop_clock,
@@ -112,7 +112,13 @@ def test_cli_online_sim_writes_its_files(
         rows = list(csv.DictReader(f))
     assert len(rows) >= summary["frames"]
     with open(out / "estimates.csv", newline="") as f:
-        assert len(list(csv.DictReader(f))) == summary["frames"]
+        estimates = list(csv.DictReader(f))
+    assert len(estimates) == summary["frames"]
+    # The measurements it promised and did not write: one row per estimate, same stamps.
+    with open(out / "measurements.csv", newline="") as f:
+        measurements = list(csv.DictReader(f))
+    assert [m["t_ns"] for m in measurements] == [e["t_ns"] for e in estimates]
+    assert any(m["depth_m"] for m in measurements)
 
 
 def test_cli_bag_needs_input() -> None:

@@ -121,7 +121,7 @@ def test_the_online_replay_goes_on_through_a_camera_restart(tmp_path: Path) -> N
     from cbgraph.config import load_config
     from cbgraph.online.clock import ManualClock
     from cbgraph.online.feed import ScheduledFeed
-    from cbgraph.online.frontend import VisionFrontEnd
+    from cbgraph.online.frontend import CameraFrontEnd
     from cbgraph.online.runner import OnlineRunner
     from cbgraph.online.sources import BagReplaySource
     from estimators.registry import create
@@ -134,7 +134,7 @@ def test_the_online_replay_goes_on_through_a_camera_restart(tmp_path: Path) -> N
     outputs: list[object] = []
     runner = OnlineRunner(
         ScheduledFeed(iter(source), clock),
-        VisionFrontEnd(config),
+        CameraFrontEnd(config),
         create(config.estimator),
         config=config.online,
         clock=clock,

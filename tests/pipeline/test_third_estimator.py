@@ -1,11 +1,12 @@
 """A third estimator, registered by this test alone, runs through `cbgraph run`, `cbgraph
-online`, `cbgraph estimate` and `cbgraph follow-sim` with no other file touched: the
-commands find estimators through the registry and ask their `capabilities`, never their
-names. (Issue 12; `bench/accuracy.py` still lists its methods by hand.)"""
+online`, `cbgraph estimate`, `cbgraph follow-sim` and `bench/accuracy.py` with no other
+file touched: they find estimators through the registry and ask their `capabilities`,
+never their names (issue 12)."""
 
 from __future__ import annotations
 
 import csv
+import sys
 from pathlib import Path
 from typing import ClassVar
 
@@ -106,3 +107,23 @@ def test_the_toy_closes_the_follow_loop(tmp_path: Path, toy: str) -> None:
     # The controller flew on the toy's estimate: the newest depth reading, as it reports it.
     tracked = [r for r in follow if r["cmd_reason"] == "tracking"]
     assert tracked and all(r["estimate_m"] == r["depth_m"] for r in tracked if r["depth_m"])
+
+
+def test_the_toy_gets_its_rows_in_bench_accuracy(
+    tmp_path: Path, toy: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """bench/accuracy.py runs every registered estimator; the toy appears in the paper's
+    table and the consistency table of a short run."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[2] / "bench" / "accuracy.py"
+    spec = importlib.util.spec_from_file_location("bench_accuracy", path)
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, spec.name, bench)  # its dataclasses look themselves up
+    spec.loader.exec_module(bench)
+    argv = ["--quick", "--seeds", "1", "--scenarios", "discrete", "--output", str(tmp_path)]
+    assert bench.main(argv) == 0
+    report = (tmp_path / "accuracy-quick.md").read_text(encoding="utf-8")
+    rows = [line for line in report.splitlines() if line.startswith(f"| {toy} (default.yaml)")]
+    assert len(rows) == 2, report  # the scenario's paper table and the consistency table
