@@ -69,15 +69,11 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p.set_defaults(func=run)
 
 
-def _cell(v: Any) -> str:
-    return "" if v is None or (isinstance(v, float) and not math.isfinite(v)) else repr(v)
-
-
 class _Files:
     """The --output files, written as the loop goes (flushed per row)."""
 
     def __init__(self, directory: Path, smoothed: bool) -> None:
-        from cbgraph.io.csv_files import EstimateCsvWriter, MeasurementCsvWriter
+        from cbgraph.io.csv_files import EstimateCsvWriter, MeasurementCsvWriter, float_cell
 
         directory.mkdir(parents=True, exist_ok=True)
         self.directory = directory
@@ -90,6 +86,7 @@ class _Files:
         self._outputs.writerow(OUTPUT_COLUMNS)
         # The ego column always: a live source may or may not carry the drone's velocity.
         self.measurements = MeasurementCsvWriter(self._handles[2], with_ego=True)
+        self._cell = float_cell
 
     def output(self, out: Any) -> None:
         e = out.estimate
@@ -108,9 +105,9 @@ class _Files:
                 out.emitted_ns,
                 e.t_ns,
                 "" if out.frame_t_ns is None else out.frame_t_ns,
-                _cell(e.distance_m),
-                _cell(e.variance_m2),
-                _cell(e.rate_mps),
+                self._cell(e.distance_m),
+                self._cell(e.variance_m2),
+                self._cell(e.rate_mps),
                 f"{out.age_s:.6f}",
                 int(out.stale),
                 out.reason,

@@ -26,6 +26,7 @@ __all__ = [
     "EstimateCsvWriter",
     "MeasurementCsvWriter",
     "MeasurementFile",
+    "float_cell",
     "read_measurements",
 ]
 
@@ -148,7 +149,9 @@ def read_measurements(path: Path) -> MeasurementFile:
     return result
 
 
-def _cell(value: float | None) -> str:
+def float_cell(value: float | None) -> str:
+    """A float as every cbgraph CSV writes it: the shortest text that reads back to the same
+    float (`repr`), and an empty cell for a value that does not exist (None, NaN, inf)."""
     return "" if value is None or not math.isfinite(value) else repr(float(value))
 
 
@@ -165,13 +168,13 @@ class MeasurementCsvWriter:
     def write(self, m: Measurement) -> None:
         row = [
             str(m.t_ns),
-            _cell(m.keypoint_m),
-            _cell(m.keypoint_sigma_m),
-            _cell(m.depth_m),
-            _cell(m.depth_sigma_m),
+            float_cell(m.keypoint_m),
+            float_cell(m.keypoint_sigma_m),
+            float_cell(m.depth_m),
+            float_cell(m.depth_sigma_m),
         ]
         if self._with_ego:
-            row.append(_cell(m.ego_velocity_mps))
+            row.append(float_cell(m.ego_velocity_mps))
         self._writer.writerow(row)
         self._handle.flush()
 
@@ -193,9 +196,9 @@ class EstimateCsvWriter:
         initialized = e.initialized
         row = [
             str(e.t_ns),
-            _cell(e.distance_m) if initialized else "",
-            _cell(e.rate_mps) if initialized else "",
-            _cell(e.variance_m2) if initialized else "",
+            float_cell(e.distance_m) if initialized else "",
+            float_cell(e.rate_mps) if initialized else "",
+            float_cell(e.variance_m2) if initialized else "",
             "1" if e.depth_used else "0",
         ]
         if self._smoothed:
@@ -203,7 +206,7 @@ class EstimateCsvWriter:
             row += (
                 ["", "", ""]
                 if s is None
-                else [str(s.t_ns), _cell(s.distance_m), _cell(s.variance_m2)]
+                else [str(s.t_ns), float_cell(s.distance_m), float_cell(s.variance_m2)]
             )
         self._writer.writerow(row)
         self._handle.flush()

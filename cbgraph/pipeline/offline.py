@@ -27,6 +27,7 @@ from typing import IO, Any
 import numpy as np
 
 from cbgraph.errors import InputError
+from cbgraph.io.csv_files import float_cell
 from cbgraph.io.json_files import write_json
 from estimators.records import Measurement
 from estimators.registry import capabilities
@@ -138,10 +139,6 @@ _FRAME_COLUMNS = (
     "keypoint_reason",
     "depth_reason",
 )
-
-
-def _fmt(value: float | None) -> str:
-    return "" if value is None or not math.isfinite(value) else repr(float(value))
 
 
 class _Outputs:
@@ -341,16 +338,16 @@ def run_offline(
                 writers.frame_row(
                     [
                         str(frame.t_ns),
-                        _fmt(gt),
-                        _fmt(m.sh_px),
+                        float_cell(gt),
+                        float_cell(m.sh_px),
                         *(
                             ("", "", "", "")
                             if line is None
                             else (
-                                _fmt(line.shoulder_xy_px[0]),
-                                _fmt(line.shoulder_xy_px[1]),
-                                _fmt(line.hip_xy_px[0]),
-                                _fmt(line.hip_xy_px[1]),
+                                float_cell(line.shoulder_xy_px[0]),
+                                float_cell(line.shoulder_xy_px[1]),
+                                float_cell(line.hip_xy_px[0]),
+                                float_cell(line.hip_xy_px[1]),
                             )
                         ),
                         str(m.depth_valid_count),
@@ -513,7 +510,14 @@ def _write_table(outputs: RunOutputs, rows: list[TableRow]) -> None:
         w.writerow(["name", "abs_mean_cm", "rmse_cm", "std_cm", "n", "frames"])
         for r in rows:
             w.writerow(
-                [r.name, _fmt(r.abs_mean_cm), _fmt(r.rmse_cm), _fmt(r.std_cm), r.n, r.frames]
+                [
+                    r.name,
+                    float_cell(r.abs_mean_cm),
+                    float_cell(r.rmse_cm),
+                    float_cell(r.std_cm),
+                    r.n,
+                    r.frames,
+                ]
             )
 
 
