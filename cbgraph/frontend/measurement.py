@@ -227,8 +227,11 @@ class MeasurementBuilder:
         t_ns: int,
         person: PersonObservation | None,
         depth_m: NDArray[np.floating] | None,
+        ego_velocity_mps: float | None = None,
     ) -> FrameReport:
-        """The frame's `Measurement` (always one) with the analysis behind it.
+        """The frame's `Measurement` (always one) with the analysis behind it;
+        `ego_velocity_mps`, the drone's own velocity that came with the frame (m/s, positive
+        away from the person), travels in it whatever the front end saw.
 
         Raises:
             InputError: depth of another size than the colour intrinsics.
@@ -243,7 +246,7 @@ class MeasurementBuilder:
             c.no_person += 1
             c.keypoint_missing += 1
             c.depth_missing += 1
-            return FrameReport(Measurement(t_ns=t_ns), None)
+            return FrameReport(Measurement(t_ns=t_ns, ego_velocity_mps=ego_velocity_mps), None)
         a = self.analyse(person, depth_m)
         min_conf = float(
             min(person.keypoint_conf[i] for i in (5, 6, 11, 12))
@@ -256,7 +259,12 @@ class MeasurementBuilder:
             c.depth_missing += 1
             key = a.line_missing.reason if a.line_missing else "unknown"
             c.line_missing_reasons[key] = c.line_missing_reasons.get(key, 0) + 1
-            m = Measurement(t_ns=t_ns, keypoint_confidence=min_conf, track_id=person.track_id)
+            m = Measurement(
+                t_ns=t_ns,
+                keypoint_confidence=min_conf,
+                track_id=person.track_id,
+                ego_velocity_mps=ego_velocity_mps,
+            )
             return FrameReport(m, a)
         if a.line.partial:
             c.partial_line += 1
@@ -281,6 +289,7 @@ class MeasurementBuilder:
             depth_valid_count=a.samples.n_valid if a.samples is not None else 0,
             keypoint_confidence=min_conf,
             track_id=person.track_id,
+            ego_velocity_mps=ego_velocity_mps,
         )
         return FrameReport(m, a)
 

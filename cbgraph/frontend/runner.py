@@ -98,9 +98,14 @@ class VisionFrontend:
         return scores
 
     def process(
-        self, t_ns: int, image_bgr: NDArray[np.uint8], depth_m: NDArray[np.floating] | None
+        self,
+        t_ns: int,
+        image_bgr: NDArray[np.uint8],
+        depth_m: NDArray[np.floating] | None,
+        ego_velocity_mps: float | None = None,
     ) -> FrameResult:
-        """One frame: its people, the target and the target's `Measurement`."""
+        """One frame: its people, the target and the target's `Measurement` (which carries
+        the frame's `ego_velocity_mps`, the drone's own velocity, when the source has one)."""
         notes: list[str] = []
         t0 = time.perf_counter()
         people = self.people(image_bgr)
@@ -147,7 +152,7 @@ class VisionFrontend:
                     crop.keypoint_conf,
                     decision.person.track_id if decision.person else None,
                 )
-        report = self.builder.build(t_ns, target, depth_m)
+        report = self.builder.build(t_ns, target, depth_m, ego_velocity_mps)
         self.frame_index += 1
         other_s = time.perf_counter() - t1
         return FrameResult(tuple(people), decision, report, tuple(notes), network_s, other_s)

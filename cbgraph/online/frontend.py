@@ -56,20 +56,16 @@ class CameraFrontEnd:
 
     def measure(self, frame: Any, t_ns: int) -> Measurement:
         vision = self._build(frame.intrinsics)
+        # The bag's (or flight controller's) own velocity travels with the frame.
+        ego = getattr(frame, "ego_velocity_mps", None)
         try:
-            result = vision.process(t_ns, frame.color, frame.depth_m)
+            result = vision.process(t_ns, frame.color, frame.depth_m, ego)
         except NetworkError:
             self.network_failures += 1
             raise
         # The front end times its own network calls (detection or tracking, pose on a crop).
         self.last_network_ns = round(result.network_s * 1e9)
         measurement: Measurement = result.report.measurement
-        ego = getattr(frame, "ego_velocity_mps", None)
-        if ego is not None:
-            # The bag's (or flight controller's) own velocity travels with the frame.
-            from dataclasses import replace
-
-            measurement = replace(measurement, ego_velocity_mps=ego)
         return measurement
 
 

@@ -315,16 +315,15 @@ def run_offline(
                         raise
                     corrupt.append(f"frame {frame.t_ns} ns: {exc}")
                     color = depth_m = None
+                # The drone's own motion (the bag's twist topic) enters with the frame.
+                ego = frame.ego_velocity_mps
                 if color is None:
                     report = None
-                    m = Measurement(t_ns=frame.t_ns)
+                    m = Measurement(t_ns=frame.t_ns, ego_velocity_mps=ego)
                 else:
                     decoded += 1
-                    report = frontend.process(frame.t_ns, color, depth_m).report
+                    report = frontend.process(frame.t_ns, color, depth_m, ego).report
                     m = report.measurement
-                if frame.ego_velocity_mps is not None:
-                    # The drone's own motion, from the bag's twist topic (Measurement is frozen).
-                    m = replace(m, ego_velocity_mps=frame.ego_velocity_mps)
                 gt = (
                     ground_truth.lookup(frame.t_ns).distance_m if ground_truth is not None else None
                 )

@@ -161,3 +161,17 @@ def test_registration_keeps_the_nearest() -> None:
 def test_registration_checks_shapes() -> None:
     with pytest.raises(ValueError, match=r"color_T_depth must have shape \(4, 4\), got \(3, 4\)"):
         register_depth_to_color(np.ones((4, 4)), np.eye(3), np.eye(3), np.eye(4)[:3], (4, 4))
+
+
+def test_the_frame_ego_velocity_travels_in_every_measurement() -> None:
+    """The builder is the one place the drone's own velocity enters (it was patched in after
+    the front end, in three places): with no person, no S-H line, or a full reading."""
+    builder = MeasurementBuilder(FrontendConfig(), K)
+    nobody = builder.build(1, None, None, ego_velocity_mps=-1.5).measurement
+    assert nobody.ego_velocity_mps == -1.5 and not nobody.has_depth
+    full = builder.build(2, person(), np.full((480, 640), 2.5), ego_velocity_mps=0.25)
+    assert full.measurement.ego_velocity_mps == 0.25
+    assert full.measurement.has_depth and full.measurement.has_keypoint
+    no_line = builder.build(3, person(conf=0.0), None, ego_velocity_mps=2.0).measurement
+    assert no_line.ego_velocity_mps == 2.0 and not no_line.has_keypoint
+    assert builder.build(4, person(), None).measurement.ego_velocity_mps is None
