@@ -280,6 +280,16 @@ def _scalar_update(x: Vector, P: Matrix, h: Vector, y: float, R: float) -> tuple
     return x + Ph * (y / S), P - np.outer(Ph, Ph) / S
 
 
+def _estimate_vector(solver: gtsam.IncrementalFixedLagSmoother, key: int) -> Vector:
+    """The current estimate of one vector variable. gtsam 4.3.0 wraps it on the smoother;
+    4.3a1 (the only gtsam wheel for a Jetson's Python 3.10) only on its iSAM2, which the
+    smoother's accessor returns as a copy: slower, the same numbers."""
+    method = getattr(solver, "calculateEstimateVector", None)
+    if method is not None:
+        return np.asarray(method(key), dtype=np.float64)
+    return np.asarray(solver.getISAM2().calculateEstimateVector(key), dtype=np.float64)
+
+
 class FixedLagSmoother:
     """Fixed-lag smoother on [distance, rate] (and the person's scale with `scale.enabled`):
     one `Estimate` per `Measurement`, with the smoothed estimate of the oldest frame still in
@@ -964,14 +974,14 @@ class FixedLagSmoother:
         oldest = window[0]
         report_smoothed = self._window_full or t_s - oldest.t_s >= self.config.smoother.lag_s
         if isinstance(solver, gtsam.IncrementalFixedLagSmoother):
-            x = np.asarray(solver.calculateEstimateVector(key))
+            x = _estimate_vector(solver, key)
             P = np.asarray(solver.marginalCovariance(key))  # at the root: cheap
             if self._scaled:
                 self._advance_covariances3(P, dt_s, rows or [], popped)
             else:
                 self._advance_covariances(P, dt_s, variances, popped)
             if report_smoothed:
-                xs = np.asarray(solver.calculateEstimateVector(oldest.key))
+                xs = _estimate_vector(solver, oldest.key)
                 Ps = self._smoothed_P[0]
         else:
             # The batch smoother has no marginals of its own: invert the window's dense

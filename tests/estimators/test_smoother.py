@@ -391,7 +391,8 @@ def test_the_broken_graph_really_throws_in_gtsam() -> None:
     )
     values = gtsam.Values()
     values.insert(X(0), np.array([4.0, 0.0]))
-    with pytest.raises(RuntimeError, match="Indeterminate linear system"):
+    # gtsam 4.3.0 spells it "Indeterminate", 4.3a1 "Indeterminant".
+    with pytest.raises(RuntimeError, match="Indetermina(te|nt) linear system"):
         solver.update(graph, values, {X(0): 0.0})
 
 
