@@ -109,7 +109,8 @@ CASES = [(kind, extended) for kind in sorted(REGISTRY) for extended in (False, T
 
 @pytest.mark.parametrize(("kind", "extended"), CASES)
 @settings(
-    # CBGRAPH_FUZZ_EXAMPLES=2000 for a long local run; CI draws 120 per case.
+    # CBGRAPH_FUZZ_EXAMPLES=2000 for a long local run; CI draws 120 per case (the same ones
+    # every CI run: tests/conftest.py), local runs fresh ones.
     max_examples=int(os.environ.get("CBGRAPH_FUZZ_EXAMPLES", "120")),
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
