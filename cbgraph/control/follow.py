@@ -154,22 +154,17 @@ class FollowController:
         vz = self._limit_accel(0.0, self._vz_mps, dt_s)
         reason: CommandReason = "min_distance_guard" if guard else "tracking"
         return self._emit(
-            VelocityCommand(
-                t_ns=t_ns,
-                vx_mps=vx,
-                vy_mps=0.0,
-                vz_mps=vz,
-                yaw_rate_rps=yaw_rate,
-                reason=reason,
-                stale=False,
-                uncertain=False,
-                estimate_age_s=age_s,
-                distance_m=distance_m,
-                p_term_mps=p_term,
-                i_term_mps=i_term,
-                d_term_mps=d_term,
-                ff_term_mps=ff_term,
-            )
+            t_ns,
+            vx,
+            vz,
+            yaw_rate,
+            reason,
+            age_s=age_s,
+            distance_m=distance_m,
+            p_term_mps=p_term,
+            i_term_mps=i_term,
+            d_term_mps=d_term,
+            ff_term_mps=ff_term,
         )
 
     def _admit(self, t_ns: int) -> float:
@@ -216,22 +211,44 @@ class FollowController:
         vx = min(self._limit_accel(vx_target, self._vx_mps, dt_s), 0.0)
         vz = self._limit_accel(vz_target, self._vz_mps, dt_s)
         return self._emit(
-            VelocityCommand(
-                t_ns=t_ns,
-                vx_mps=vx,
-                vy_mps=0.0,
-                vz_mps=vz,
-                yaw_rate_rps=yaw_rate,
-                reason=reason,
-                stale=stale,
-                uncertain=uncertain,
-                estimate_age_s=age_s,
-                distance_m=distance_m,
-            )
+            t_ns,
+            vx,
+            vz,
+            yaw_rate,
+            reason,
+            age_s=age_s,
+            distance_m=distance_m,
+            stale=stale,
+            uncertain=uncertain,
         )
 
-    def _emit(self, command: VelocityCommand) -> VelocityCommand:
-        """`command`, its velocities kept as the start of the next command's acceleration
-        limit."""
-        self._vx_mps, self._vz_mps = command.vx_mps, command.vz_mps
-        return command
+    def _emit(
+        self,
+        t_ns: int,
+        vx: float,
+        vz: float,
+        yaw_rate: float,
+        reason: CommandReason,
+        *,
+        age_s: float,
+        distance_m: float,
+        stale: bool = False,
+        uncertain: bool = False,
+        **terms: float,
+    ) -> VelocityCommand:
+        """The command (no lateral velocity), its velocities kept as the start of the next
+        command's acceleration limit; `terms`: the PID terms (`p_term_mps`, ...)."""
+        self._vx_mps, self._vz_mps = vx, vz
+        return VelocityCommand(
+            t_ns=t_ns,
+            vx_mps=vx,
+            vy_mps=0.0,
+            vz_mps=vz,
+            yaw_rate_rps=yaw_rate,
+            reason=reason,
+            stale=stale,
+            uncertain=uncertain,
+            estimate_age_s=age_s,
+            distance_m=distance_m,
+            **terms,
+        )
