@@ -33,12 +33,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np
 
+from cbgraph.clock import MonotonicClock
 from cbgraph.config import load_config
 from cbgraph.io.json_files import write_json
-from cbgraph.online.clock import MonotonicClock
-from cbgraph.online.config import OnlineConfig
-from cbgraph.online.feed import LockstepFeed, ThreadedFeed
-from cbgraph.online.runner import MeasurementFrontEnd, OnlineRunner
+from cbgraph.pipeline.config import OnlineConfig
+from cbgraph.pipeline.loop import FrameLoop, MeasurementFrontEnd
+from cbgraph.sources.feed import LockstepFeed, ThreadedFeed
 from estimators.records import Measurement
 from estimators.registry import create
 
@@ -59,11 +59,11 @@ def device_name(device: str) -> str:
     return f"{platform.processor() or platform.machine()} CPU, {os.cpu_count()} logical cores"
 
 
-def stage_table(runner: OnlineRunner) -> dict[str, dict[str, float]]:
+def stage_table(runner: FrameLoop) -> dict[str, dict[str, float]]:
     return {k: dataclasses.asdict(v) for k, v in runner.telemetry.summary().items()}
 
 
-def estimator_share(runner: OnlineRunner) -> dict[str, float]:
+def estimator_share(runner: FrameLoop) -> dict[str, float]:
     """Per-frame estimator time over the frame's processing time (network to output)."""
     values = {s: runner.telemetry.window_values_ns(s).astype(np.float64) for s in PROCESS_STAGES}
     work = sum(values.values())
@@ -85,9 +85,9 @@ def truth_lookup(csv_path: Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 def bench_loop(device: str, seconds: float) -> dict:
-    from cbgraph.online.frontend import CameraFrontEnd
-    from cbgraph.online.sources import BagReplaySource
+    from cbgraph.pipeline.frontends import CameraFrontEnd
     from cbgraph.sample.make import make_sample
+    from cbgraph.sources.replay import BagReplaySource
 
     config = load_config()
     pose = dataclasses.replace(config.frontend.pose, device=device, half=device != "cpu")
@@ -112,7 +112,7 @@ def bench_loop(device: str, seconds: float) -> dict:
                 feed = LockstepFeed(iter(source.bag), clock)
             else:
                 feed = ThreadedFeed(source)
-            runner = OnlineRunner(
+            runner = FrameLoop(
                 feed,
                 front,
                 create(config.estimator),
@@ -191,7 +191,7 @@ def bench_soak(minutes: int, rate_hz: float = 30.0) -> dict:
             sq_err[m] += (out.estimate.distance_m - truth[k]) ** 2
             count[m] += 1
 
-    runner = OnlineRunner(
+    runner = FrameLoop(
         LockstepFeed(measurements, clock),
         MeasurementFrontEnd(),
         create(config.estimator),

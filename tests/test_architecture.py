@@ -14,12 +14,13 @@ REPO = Path(__file__).resolve().parents[1]
 # Lowest first. A package may import from any lower layer and from itself.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("estimators",),
-    ("cbgraph", "cbgraph.errors", "cbgraph.camera", "cbgraph.paths"),
+    ("cbgraph", "cbgraph.errors", "cbgraph.camera", "cbgraph.clock", "cbgraph.paths"),
     ("cbgraph.sources", "cbgraph.sinks", "cbgraph.io", "cbgraph.metrics", "cbgraph.plots"),
     ("cbgraph.frontend", "cbgraph.control"),
     ("cbgraph.sim",),
     ("cbgraph.sample",),
-    ("cbgraph.online", "cbgraph.pipeline"),
+    ("cbgraph.pipeline",),
+    ("cbgraph.online",),
     ("cbgraph.config",),
 )
 # Programs, not parts: they compose the config and everything below it.

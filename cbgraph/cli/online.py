@@ -125,20 +125,20 @@ def _source(args: argparse.Namespace, config: Any, clock: Any) -> tuple[Any, str
     online = config.online
     speed = args.speed if args.speed is not None else online.replay_speed
     if args.source == "realsense":
-        from cbgraph.online.realsense import RealSenseSource
+        from cbgraph.sources.realsense import RealSenseSource
 
         return RealSenseSource(online.realsense, clock), "camera"
     if args.source == "bag":
-        from cbgraph.online.sources import BagReplaySource
+        from cbgraph.sources.replay import BagReplaySource
 
         if args.input is None:
             raise ValueError("--source bag needs --input BAG")
         return BagReplaySource(
             args.input, clock, speed=speed, source_config=config.source
         ), "camera"
-    from cbgraph.online.sources import SimSource
     from cbgraph.sim.config import SimConfig
     from cbgraph.sim.run import simulate
+    from cbgraph.sources.replay import SimSource
 
     sim_config = getattr(config, "sim", None) or SimConfig(rate_hz=online.sim_rate_hz)
     run = simulate(args.scenario, args.seed, sim_config)
@@ -147,12 +147,12 @@ def _source(args: argparse.Namespace, config: Any, clock: Any) -> tuple[Any, str
 
 
 def run(args: argparse.Namespace) -> int:
+    from cbgraph.clock import MonotonicClock
     from cbgraph.config import load_config, with_estimator
     from cbgraph.io.json_files import write_json
-    from cbgraph.online.clock import MonotonicClock
-    from cbgraph.online.feed import ThreadedFeed
-    from cbgraph.online.frontend import build_front_end
-    from cbgraph.online.runner import OnlineRunner
+    from cbgraph.pipeline.frontends import build_front_end
+    from cbgraph.pipeline.loop import FrameLoop
+    from cbgraph.sources.feed import ThreadedFeed
     from estimators.registry import capabilities, create
 
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
@@ -164,7 +164,7 @@ def run(args: argparse.Namespace) -> int:
     smoothed = capabilities(config.estimator.kind).smoothed
     files = _Files(args.output, smoothed) if args.output else None
     feed = ThreadedFeed(source)
-    runner = OnlineRunner(
+    runner = FrameLoop(
         feed,
         front_end,
         create(config.estimator),

@@ -19,7 +19,7 @@ from typing import Any
 from cbgraph.config.loader import ConfigError, build, read_yaml
 from cbgraph.control.config import ControlConfig
 from cbgraph.frontend.config import FrontendConfig
-from cbgraph.online.config import OnlineConfig
+from cbgraph.pipeline.config import OnlineConfig
 from cbgraph.sim.config import SimConfig
 from cbgraph.sources.config import SourceConfig
 from estimators.config import EstimatorConfig

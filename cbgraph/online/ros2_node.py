@@ -1,4 +1,4 @@
-"""The ROS 2 node: a thin rclpy adapter over `OnlineRunner` (rclpy imported only here).
+"""The ROS 2 node: a thin rclpy adapter over `FrameLoop` (rclpy imported only here).
 
 Subscribes to colour, aligned depth and camera_info (sensor-data QoS) through
 message_filters' ApproximateTimeSynchronizer; each synchronised triple becomes a `Frame`
@@ -19,7 +19,7 @@ import threading
 from collections.abc import Sequence
 from typing import Any
 
-from cbgraph.online.errors import DependencyMissingError
+from cbgraph.sources.errors import DependencyMissingError
 
 __all__ = ["import_rclpy", "main"]
 
@@ -47,12 +47,9 @@ def build_node(rclpy: Any) -> Any:
     from sensor_msgs.msg import CameraInfo, Image, Range
     from std_msgs.msg import Float64MultiArray
 
+    from cbgraph.clock import MonotonicClock
     from cbgraph.config import load_config, with_estimator
     from cbgraph.errors import InputError
-    from cbgraph.online.clock import MonotonicClock
-    from cbgraph.online.feed import Arrival, PushFeed
-    from cbgraph.online.frontend import build_front_end
-    from cbgraph.online.records import OnlineOutput
     from cbgraph.online.ros_convert import (
         RclpyMessages,
         diagnostics_message,
@@ -60,8 +57,11 @@ def build_node(rclpy: Any) -> Any:
         frame_from_messages,
         range_message,
     )
-    from cbgraph.online.runner import OnlineRunner
+    from cbgraph.pipeline.frontends import build_front_end
+    from cbgraph.pipeline.loop import FrameLoop
+    from cbgraph.pipeline.records import LoopOutput
     from cbgraph.sources.camera_info import stamp_ns
+    from cbgraph.sources.feed import Arrival, PushFeed
     from estimators.registry import create
 
     class DistanceNode(Node):  # type: ignore[misc]
@@ -75,9 +75,9 @@ def build_node(rclpy: Any) -> Any:
             self.messages = RclpyMessages()
             self.clock = MonotonicClock()
             self.feed = PushFeed()
-            self.last_output: OnlineOutput | None = None
+            self.last_output: LoopOutput | None = None
             self.frame_id = ros.frame_id
-            self.runner = OnlineRunner(
+            self.runner = FrameLoop(
                 self.feed,
                 build_front_end(self.config),
                 create(self.config.estimator),
@@ -128,7 +128,7 @@ def build_node(rclpy: Any) -> Any:
         def _loop(self) -> None:
             self.runner.run(should_stop=self._stop.is_set)
 
-        def _publish(self, output: OnlineOutput) -> None:
+        def _publish(self, output: LoopOutput) -> None:
             self.last_output = output
             self.range_pub.publish(range_message(self.messages, output, self.ros, self.frame_id))
             self.estimate_pub.publish(estimate_message(self.messages, output))

@@ -1,7 +1,7 @@
 """ROS 2 message conversion for the node, as pure functions (tested with rosbags' types).
 
 In: `sensor_msgs/Image` colour + aligned depth + `sensor_msgs/CameraInfo` -> a
-`cbgraph.sources.bag.Frame`. Out: an `OnlineOutput` -> `sensor_msgs/Range` (NaN range while
+`cbgraph.sources.bag.Frame`. Out: an `LoopOutput` -> `sensor_msgs/Range` (NaN range while
 stale, REP 117's "no valid reading") and `std_msgs/Float64MultiArray` [distance_m,
 variance_m2, rate_mps, age_s, stale] (always the held value, flagged); the loop's summary ->
 `diagnostic_msgs/DiagnosticArray`.
@@ -18,8 +18,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from cbgraph.online.config import Ros2Config
-from cbgraph.online.records import OnlineOutput
+from cbgraph.pipeline.config import Ros2Config
+from cbgraph.pipeline.records import LoopOutput
 
 __all__ = [
     "ESTIMATE_LAYOUT",
@@ -183,7 +183,7 @@ def frame_from_messages(
 
 
 def range_message(
-    factory: MessageFactory, output: OnlineOutput, config: Ros2Config, frame_id: str
+    factory: MessageFactory, output: LoopOutput, config: Ros2Config, frame_id: str
 ) -> Any:
     """`sensor_msgs/Range` stamped with the estimate's frame; range NaN when stale or
     uninitialised, so no consumer takes a held value for a reading."""
@@ -200,7 +200,7 @@ def range_message(
     )
 
 
-def estimate_message(factory: MessageFactory, output: OnlineOutput) -> Any:
+def estimate_message(factory: MessageFactory, output: LoopOutput) -> Any:
     """`std_msgs/Float64MultiArray` with `ESTIMATE_LAYOUT` (labelled in its layout)."""
     e = output.estimate
     dim = factory.make(
@@ -229,9 +229,9 @@ def diagnostics_message(
     *,
     name: str = "cbgraph: online distance",
     hardware_id: str = "",
-    last_output: OnlineOutput | None = None,
+    last_output: LoopOutput | None = None,
 ) -> Any:
-    """`diagnostic_msgs/DiagnosticArray` with one status from `OnlineRunner.summary()`.
+    """`diagnostic_msgs/DiagnosticArray` with one status from `FrameLoop.summary()`.
 
     Level: OK while the last output is fresh, WARN when it is stale, ERROR when there has
     been no output at all. Values: rate, frames, skipped, fresh/stale counts, every fault

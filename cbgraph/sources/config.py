@@ -10,7 +10,7 @@ from typing import Literal
 
 from estimators.bounds import bounded
 
-__all__ = ["GroundTruthConfig", "SourceConfig"]
+__all__ = ["GroundTruthConfig", "RealSenseConfig", "SourceConfig"]
 
 # realsense2_camera (ROS 2, 4.x: namespace/name both "camera"), its older default
 # (ROS 1 and ROS 2 3.x: "/camera/..."), and the RealSense Viewer's ROS 1 recordings.
@@ -115,3 +115,26 @@ class SourceConfig:
             raise ValueError(f"ego_sign must be a finite non-zero factor, got {self.ego_sign}")
         if not self.ego_max_age_s > 0.0:
             raise ValueError(f"ego_max_age_s must be positive, got {self.ego_max_age_s}")
+
+
+@dataclass(frozen=True)
+class RealSenseConfig:
+    """A live RealSense: colour (bgr8) and depth (z16) streams, depth aligned to colour.
+
+    serial: the device's serial number ("" takes the first device found).
+    width_px, height_px, fps: the stream profile requested for both streams.
+    wait_timeout_ms: how long one wait for a frameset may block before it counts as a
+        timeout (the runner's own `stale_after_s` decides when outputs turn stale).
+    """
+
+    serial: str = ""
+    width_px: int = bounded(640, ge=1, le=10_000)
+    height_px: int = bounded(480, ge=1, le=10_000)
+    fps: int = bounded(30, ge=1, le=1000)
+    wait_timeout_ms: int = bounded(1000, ge=1, le=600_000)
+
+    def __post_init__(self) -> None:
+        for name in ("width_px", "height_px", "fps", "wait_timeout_ms"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value!r}")

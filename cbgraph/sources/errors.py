@@ -1,14 +1,18 @@
-"""Errors of the recorded sources; all are `InputError`s (bad input, named clearly)."""
+"""Errors of the sources: a recording or frame that cannot be used (`InputError`s, bad
+input named clearly), a live source that failed for good, an optional driver not installed."""
 
 from __future__ import annotations
 
-from cbgraph.errors import InputError
+from cbgraph.errors import CbgraphError, InputError
 
 __all__ = [
     "BagError",
+    "CorruptFrameError",
+    "DependencyMissingError",
     "EncodingError",
     "GroundTruthError",
     "SizeMismatchError",
+    "SourceError",
     "StreamError",
     "TopicError",
     "UnsupportedEncodingError",
@@ -43,3 +47,15 @@ class UnsupportedEncodingError(EncodingError, StreamError):
 
 class SizeMismatchError(StreamError):
     """Colour, depth and camera_info that disagree about the image size."""
+
+
+class CorruptFrameError(InputError):
+    """A frame that cannot be used (wrong shape or type, non-finite depth); counted, skipped."""
+
+
+class SourceError(CbgraphError):
+    """A live or replayed source failed for good (its cause is chained)."""
+
+
+class DependencyMissingError(CbgraphError, ImportError):
+    """An optional dependency (pyrealsense2, rclpy) is not installed; the message says how."""

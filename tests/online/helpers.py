@@ -8,10 +8,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cbgraph.camera import CameraIntrinsics
-from cbgraph.online.clock import ManualClock
-from cbgraph.online.errors import NetworkError
-from cbgraph.online.feed import Arrival
+from cbgraph.clock import ManualClock
+from cbgraph.frontend.errors import NetworkError
 from cbgraph.sources.bag import Frame
+from cbgraph.sources.feed import Arrival
 from estimators.records import Measurement
 
 CAMERA = CameraIntrinsics(8, 6, 6.0, 6.0, 4.0, 3.0)

@@ -8,9 +8,9 @@ import weakref
 
 import pytest
 
-from cbgraph.online.clock import ManualClock
-from cbgraph.online.errors import SourceError
-from cbgraph.online.feed import Arrival, Mailbox, PushFeed, ScheduledFeed, ThreadedFeed
+from cbgraph.clock import ManualClock
+from cbgraph.sources.errors import SourceError
+from cbgraph.sources.feed import Arrival, Mailbox, PushFeed, ScheduledFeed, ThreadedFeed
 
 
 class Payload:

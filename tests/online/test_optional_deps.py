@@ -6,9 +6,9 @@ import sys
 
 import pytest
 
-from cbgraph.online.errors import DependencyMissingError
-from cbgraph.online.realsense import import_pyrealsense2
 from cbgraph.online.ros2_node import import_rclpy
+from cbgraph.sources.errors import DependencyMissingError
+from cbgraph.sources.realsense import import_pyrealsense2
 
 
 def test_missing_pyrealsense2_names_pip_and_libusb(monkeypatch: pytest.MonkeyPatch) -> None:

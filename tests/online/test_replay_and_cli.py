@@ -10,10 +10,10 @@ from pathlib import Path
 
 import pytest
 
-from cbgraph.online.clock import ManualClock
-from cbgraph.online.feed import ScheduledFeed
-from cbgraph.online.runner import OnlineRunner
-from cbgraph.online.sources import BagReplaySource, paced
+from cbgraph.clock import ManualClock
+from cbgraph.pipeline.loop import FrameLoop
+from cbgraph.sources.feed import ScheduledFeed
+from cbgraph.sources.replay import BagReplaySource, paced
 
 
 def test_paced_keeps_stamps_and_divides_the_waits() -> None:
@@ -43,7 +43,7 @@ def test_paced_restarts_after_a_camera_restart() -> None:
 def test_sample_bag_replayed_through_the_network(tmp_path: Path) -> None:
     os.environ.setdefault("YOLO_OFFLINE", "1")
     from cbgraph.config import load_config
-    from cbgraph.online.frontend import CameraFrontEnd
+    from cbgraph.pipeline.frontends import CameraFrontEnd
     from cbgraph.sample.make import make_sample
     from estimators.registry import create
 
@@ -52,7 +52,7 @@ def test_sample_bag_replayed_through_the_network(tmp_path: Path) -> None:
     source = BagReplaySource(info.bag, ManualClock(), speed=1.0, source_config=config.source)
     loop_clock = ManualClock()  # the network's time is not on this clock: nothing is skipped
     outputs = []
-    runner = OnlineRunner(
+    runner = FrameLoop(
         ScheduledFeed(iter(source), loop_clock),
         CameraFrontEnd(config),
         create(config.estimator),

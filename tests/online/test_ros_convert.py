@@ -10,8 +10,6 @@ import pytest
 from rosbags.typesys import Stores, get_typestore
 
 from cbgraph.errors import InputError
-from cbgraph.online.config import Ros2Config
-from cbgraph.online.records import OnlineOutput
 from cbgraph.online.ros_convert import (
     ESTIMATE_LAYOUT,
     RosbagsMessages,
@@ -20,6 +18,8 @@ from cbgraph.online.ros_convert import (
     frame_from_messages,
     range_message,
 )
+from cbgraph.pipeline.config import Ros2Config
+from cbgraph.pipeline.records import LoopOutput
 from estimators.records import Estimate
 
 STORE = get_typestore(Stores.ROS2_HUMBLE)
@@ -90,9 +90,9 @@ def test_unaligned_depth_is_refused() -> None:
         frame_from_messages(color, depth, camera_info(T_NS, 64, 48))
 
 
-def output(stale: bool) -> OnlineOutput:
+def output(stale: bool) -> LoopOutput:
     e = Estimate(t_ns=T_NS, distance_m=4.25, rate_mps=-0.5, variance_m2=0.0049, depth_used=True)
-    return OnlineOutput(
+    return LoopOutput(
         e, T_NS + 40_000_000, 40_000_000, stale=stale, reason="no_frames" if stale else ""
     )
 

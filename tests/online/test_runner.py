@@ -9,11 +9,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from cbgraph.online.clock import ManualClock
-from cbgraph.online.config import OnlineConfig
-from cbgraph.online.feed import ScheduledFeed
-from cbgraph.online.records import OnlineOutput, grow_stale
-from cbgraph.online.runner import OnlineRunner
+from cbgraph.clock import ManualClock
+from cbgraph.pipeline.config import OnlineConfig
+from cbgraph.pipeline.loop import FrameLoop
+from cbgraph.pipeline.records import LoopOutput, grow_stale
+from cbgraph.sources.feed import ScheduledFeed
 from estimators.config import EstimatorConfig
 from estimators.records import Estimate
 from estimators.registry import REGISTRY, create
@@ -37,8 +37,8 @@ def make_runner(
     clock = ManualClock()
     feed = ScheduledFeed(kit.arrivals(stamps, make or kit.camera_frame), clock)
     front = kit.CentreDepthFrontEnd(clock, network_ns, rest_ns, set(fail_at))
-    outputs: list[OnlineOutput] = []
-    runner = OnlineRunner(
+    outputs: list[LoopOutput] = []
+    runner = FrameLoop(
         feed,
         front,
         estimator or create(EstimatorConfig(kind=kind)),
@@ -62,7 +62,7 @@ def reference_schedule(stamps: list[int], cost_ns: int) -> tuple[list[tuple[int,
     return processed, skipped
 
 
-def assert_never_stale_as_fresh(outputs: list[OnlineOutput], max_age_ns: int) -> None:
+def assert_never_stale_as_fresh(outputs: list[LoopOutput], max_age_ns: int) -> None:
     last_reading: int | None = None
     for out in outputs:
         e = out.estimate
@@ -280,6 +280,6 @@ def test_grow_stale_hand_worked() -> None:
 def test_output_needs_a_reason_exactly_when_stale() -> None:
     e = Estimate.uninitialized(0)
     with pytest.raises(ValueError, match="stale=True needs a reason, got ''"):
-        OnlineOutput(e, 0, 0, stale=True)
+        LoopOutput(e, 0, 0, stale=True)
     with pytest.raises(ValueError, match="stale=False needs no reason, got 'no_frames'"):
-        OnlineOutput(e, 0, 0, stale=False, reason="no_frames")
+        LoopOutput(e, 0, 0, stale=False, reason="no_frames")

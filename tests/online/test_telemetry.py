@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cbgraph.online.telemetry import LatencyTelemetry, RingBuffer, format_summary
+from cbgraph.pipeline.telemetry import LatencyTelemetry, RingBuffer, format_summary
 
 
 def test_ring_buffer_keeps_the_last_values_oldest_first() -> None:

@@ -118,12 +118,12 @@ def write_restart_bag(path: Path) -> None:
 
 def test_the_online_replay_goes_on_through_a_camera_restart(tmp_path: Path) -> None:
     """The replay used to end silently at the restart (every later frame out of order)."""
+    from cbgraph.clock import ManualClock
     from cbgraph.config import load_config
-    from cbgraph.online.clock import ManualClock
-    from cbgraph.online.feed import ScheduledFeed
-    from cbgraph.online.frontend import CameraFrontEnd
-    from cbgraph.online.runner import OnlineRunner
-    from cbgraph.online.sources import BagReplaySource
+    from cbgraph.pipeline.frontends import CameraFrontEnd
+    from cbgraph.pipeline.loop import FrameLoop
+    from cbgraph.sources.feed import ScheduledFeed
+    from cbgraph.sources.replay import BagReplaySource
     from estimators.registry import create
 
     bag = tmp_path / "restart"
@@ -132,7 +132,7 @@ def test_the_online_replay_goes_on_through_a_camera_restart(tmp_path: Path) -> N
     source = BagReplaySource(bag, ManualClock(), speed=1.0, source_config=config.source)
     clock = ManualClock()  # the network's time is not on this clock: nothing is skipped
     outputs: list[object] = []
-    runner = OnlineRunner(
+    runner = FrameLoop(
         ScheduledFeed(iter(source), clock),
         CameraFrontEnd(config),
         create(config.estimator),

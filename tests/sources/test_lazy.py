@@ -10,14 +10,14 @@ import numpy as np
 import pytest
 
 from cbgraph.camera import CameraIntrinsics
-from cbgraph.online.clock import ManualClock
-from cbgraph.online.config import OnlineConfig
-from cbgraph.online.feed import ScheduledFeed
-from cbgraph.online.runner import OnlineRunner
-from cbgraph.online.sources import BagReplaySource
+from cbgraph.clock import ManualClock
+from cbgraph.pipeline.config import OnlineConfig
+from cbgraph.pipeline.loop import FrameLoop
 from cbgraph.sample.recording import RecordingWriter
 from cbgraph.sources.bag import BagSource, Frame, LazyFrame
 from cbgraph.sources.errors import EncodingError
+from cbgraph.sources.feed import ScheduledFeed
+from cbgraph.sources.replay import BagReplaySource
 from estimators.config import EstimatorConfig
 from estimators.records import Measurement
 from estimators.registry import create
@@ -146,7 +146,7 @@ def test_frames_skipped_by_the_online_loop_are_never_decoded(tmp_path: Path) -> 
     loop_clock = ManualClock()
     feed = ScheduledFeed(arrivals(), loop_clock)
     outputs: list = []
-    runner = OnlineRunner(
+    runner = FrameLoop(
         feed,
         SlowCentreDepth(loop_clock),
         create(EstimatorConfig(kind="ekf")),

@@ -1,14 +1,16 @@
-"""The `online:` section: the real-time loop's staleness rules, telemetry window, live
-sources (RealSense, replay, simulation) and the ROS 2 node's topics."""
+"""The `online:` section: the frame loop's staleness rules, telemetry window, live sources
+(RealSense: `cbgraph.sources.config.RealSenseConfig`; replay, simulation) and the ROS 2
+node's topics."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
 
+from cbgraph.sources.config import RealSenseConfig
 from estimators.bounds import bounded
 
-__all__ = ["OnlineConfig", "RealSenseConfig", "Ros2Config"]
+__all__ = ["OnlineConfig", "Ros2Config"]
 
 
 def _positive(obj: object, names: tuple[str, ...]) -> None:
@@ -16,26 +18,6 @@ def _positive(obj: object, names: tuple[str, ...]) -> None:
         value = getattr(obj, name)
         if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
             raise ValueError(f"{name} must be a positive number, got {value!r}")
-
-
-@dataclass(frozen=True)
-class RealSenseConfig:
-    """A live RealSense: colour (bgr8) and depth (z16) streams, depth aligned to colour.
-
-    serial: the device's serial number ("" takes the first device found).
-    width_px, height_px, fps: the stream profile requested for both streams.
-    wait_timeout_ms: how long one wait for a frameset may block before it counts as a
-        timeout (the runner's own `stale_after_s` decides when outputs turn stale).
-    """
-
-    serial: str = ""
-    width_px: int = bounded(640, ge=1, le=10_000)
-    height_px: int = bounded(480, ge=1, le=10_000)
-    fps: int = bounded(30, ge=1, le=1000)
-    wait_timeout_ms: int = bounded(1000, ge=1, le=600_000)
-
-    def __post_init__(self) -> None:
-        _positive(self, ("width_px", "height_px", "fps", "wait_timeout_ms"))
 
 
 @dataclass(frozen=True)

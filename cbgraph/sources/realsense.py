@@ -16,10 +16,10 @@ from typing import Any
 import numpy as np
 
 from cbgraph.camera import CameraIntrinsics
-from cbgraph.online.clock import Clock
-from cbgraph.online.config import RealSenseConfig
-from cbgraph.online.errors import DependencyMissingError, SourceError
-from cbgraph.online.feed import Arrival
+from cbgraph.clock import Clock
+from cbgraph.sources.config import RealSenseConfig
+from cbgraph.sources.errors import DependencyMissingError, SourceError
+from cbgraph.sources.feed import Arrival
 
 __all__ = ["INSTALL_HINT", "RealSenseSource", "import_pyrealsense2"]
 

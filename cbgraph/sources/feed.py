@@ -17,8 +17,8 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from cbgraph.online.clock import ManualClock
-from cbgraph.online.errors import SourceError
+from cbgraph.clock import ManualClock
+from cbgraph.sources.errors import SourceError
 
 __all__ = [
     "Arrival",

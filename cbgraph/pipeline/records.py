@@ -8,7 +8,7 @@ from typing import Literal
 
 from estimators.records import Estimate, Measurement
 
-__all__ = ["REASONS", "OnlineOutput", "Reason", "grow_stale"]
+__all__ = ["REASONS", "LoopOutput", "Reason", "grow_stale"]
 
 # Why an output is stale ("" when fresh):
 #   no_frames: no frame arrived for `stale_after_s`; corrupt_frame: a frame failed its
@@ -40,7 +40,7 @@ REASONS: tuple[str, ...] = (
 
 
 @dataclass(frozen=True, slots=True)
-class OnlineOutput:
+class LoopOutput:
     """One output of the online loop.
 
     Attributes:

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from cbgraph.online.errors import NetworkError
-from cbgraph.online.runner import FrontEnd, MeasurementFrontEnd
+from cbgraph.frontend.errors import NetworkError
+from cbgraph.pipeline.loop import FrontEnd, MeasurementFrontEnd
 from estimators.records import Measurement
 
 __all__ = ["CameraFrontEnd", "SimFrameFrontEnd", "build_front_end"]

@@ -1,7 +1,7 @@
 """Paced sources for the online loop: a bag replayed at its recorded rate (or faster by a
 factor) and the simulation at a set rate. Each yields `Arrival`s on the loop's clock.
 
-The live camera is `cbgraph.online.realsense.RealSenseSource`.
+The live camera is `cbgraph.sources.realsense.RealSenseSource`.
 """
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any, TypeVar
 
-from cbgraph.online.clock import Clock
-from cbgraph.online.feed import Arrival
+from cbgraph.clock import Clock
+from cbgraph.sources.feed import Arrival
 
 __all__ = ["BagReplaySource", "SimSource", "paced"]
 

@@ -4,7 +4,7 @@ explicit, counted handling of every fault (see docs/online.md).
 Per frame the loop takes the newest arrival from its `Feed` (older ones are skipped and
 counted), checks the frame, runs the network and the rest of the front end
 (`FrontEnd.measure`, which reports its network time), updates the estimator with the
-frame's own stamp, and hands an `OnlineOutput` to each sink. Each stage's latency goes to
+frame's own stamp, and hands an `LoopOutput` to each sink. Each stage's latency goes to
 `LatencyTelemetry`.
 
 Faults never stop the loop and never pass a stale distance off as fresh: the output is the
@@ -22,26 +22,26 @@ from typing import Any, Protocol
 import numpy as np
 
 from cbgraph.camera import CameraIntrinsics
+from cbgraph.clock import Clock, MonotonicClock
 from cbgraph.errors import InputError
-from cbgraph.online.clock import Clock, MonotonicClock
-from cbgraph.online.config import OnlineConfig
-from cbgraph.online.errors import CorruptFrameError, NetworkError
-from cbgraph.online.feed import Arrival, Feed
-from cbgraph.online.records import OnlineOutput, Reason, grow_stale
-from cbgraph.online.telemetry import LatencyTelemetry, format_summary
-from cbgraph.sources.errors import StreamError
+from cbgraph.frontend.errors import NetworkError
+from cbgraph.pipeline.config import OnlineConfig
+from cbgraph.pipeline.records import LoopOutput, Reason, grow_stale
+from cbgraph.pipeline.telemetry import LatencyTelemetry, format_summary
+from cbgraph.sources.errors import CorruptFrameError, StreamError
+from cbgraph.sources.feed import Arrival, Feed
 from estimators.base import Estimator
 from estimators.records import Estimate, Measurement
 
 __all__ = [
+    "FrameLoop",
     "FrontEnd",
     "MeasurementFrontEnd",
-    "OnlineRunner",
     "Sink",
     "validate_frame",
 ]
 
-Sink = Callable[[OnlineOutput], None]
+Sink = Callable[[LoopOutput], None]
 
 
 class FrontEnd(Protocol):
@@ -122,7 +122,7 @@ def validate_frame(frame: Any) -> None:
         )
 
 
-class OnlineRunner:
+class FrameLoop:
     """The online loop over one feed, front end and estimator.
 
     Args:
@@ -168,7 +168,7 @@ class OnlineRunner:
 
     # --- the loop ------------------------------------------------------------------------
 
-    def step(self) -> OnlineOutput | None:
+    def step(self) -> LoopOutput | None:
         """One turn: the next frame's output, a stale output after `stale_after_s` without
         frames, or None once the feed is finished."""
         arrival = self.feed.take(self._stale_after_ns)
@@ -201,7 +201,7 @@ class OnlineRunner:
             outputs += 1
         return outputs
 
-    def _process(self, arrival: Arrival) -> OnlineOutput:
+    def _process(self, arrival: Arrival) -> LoopOutput:
         clock = self.clock
         t_take = clock.now_ns()
         frame = arrival.frame
@@ -244,7 +244,7 @@ class OnlineRunner:
         else:
             self.telemetry.count("stale")
             self.telemetry.count(reason)
-        output = OnlineOutput(
+        output = LoopOutput(
             estimate=estimate,
             emitted_ns=t3,
             age_ns=t3 - arrival.capture_ns,
@@ -291,7 +291,7 @@ class OnlineRunner:
         if isinstance(exc, StreamError) and self._measured == 0:
             raise exc
 
-    def _fault(self, reason: Reason, arrival: Arrival | None, message: str) -> OnlineOutput:
+    def _fault(self, reason: Reason, arrival: Arrival | None, message: str) -> LoopOutput:
         """The last good estimate, held and marked stale, after a fault."""
         now = self.clock.now_ns()
         self.telemetry.count(reason)
@@ -310,7 +310,7 @@ class OnlineRunner:
             t_ns = arrival.t_ns if arrival is not None else (self._last_t_ns or 0)
             estimate = Estimate.uninitialized(t_ns)
             age_ns = now - (arrival.capture_ns if arrival is not None else self._start_ns)
-        output = OnlineOutput(
+        output = LoopOutput(
             estimate=estimate,
             emitted_ns=now,
             age_ns=age_ns,
