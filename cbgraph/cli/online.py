@@ -90,16 +90,11 @@ class _Files:
 
     def output(self, out: Any) -> None:
         e = out.estimate
-        fresh_frame = out.frame_t_ns is not None and out.reason not in (
-            "corrupt_frame",
-            "network_error",
-            "frontend_error",
-            "estimator_error",
-        )
-        if fresh_frame:
-            self.estimates.write(e)
-            if out.measurement is not None:
-                self.measurements.write(out.measurement)
+        if out.frame_t_ns is not None and out.measurement is not None:
+            # Every frame, faulty ones too (as `cbgraph run`): the estimator's answer to it.
+            if e.t_ns == out.frame_t_ns:
+                self.estimates.write(e)
+            self.measurements.write(out.measurement)
         self._outputs.writerow(
             [
                 out.emitted_ns,

@@ -64,6 +64,8 @@ class OnlineConfig:
         fixed whatever the run length).
     sim_rate_hz: frame rate of `--source sim`.
     replay_speed: bag replay speed (1.0 = the recorded rate; 2.0 = twice as fast).
+    restart_jump_s: a frame stamp earlier than the previous frame's by more than this is a
+        new stream (a camera restart, a looped bag): the estimators start afresh, seconds.
     """
 
     stale_after_s: float = bounded(0.3, gt=0, le=60)
@@ -73,6 +75,7 @@ class OnlineConfig:
     telemetry_window: int = bounded(4096, ge=1, le=10_000_000)
     sim_rate_hz: float = bounded(30.0, gt=0, le=1000)
     replay_speed: float = bounded(1.0, gt=0, le=math.inf)
+    restart_jump_s: float = bounded(1.0, gt=0, le=3600)
     realsense: RealSenseConfig = field(default_factory=RealSenseConfig)
     ros2: Ros2Config = field(default_factory=Ros2Config)
 

@@ -23,6 +23,9 @@ __all__ = ["CameraFrontEnd", "SimFrameFrontEnd", "build_front_end"]
 class CameraFrontEnd:
     """`VisionFrontend` per frame.
 
+    `last_report` is the last frame's `FrameReport` (S-H line, why a reading is missing);
+    `counters` and `notes` are the front end's own (None and empty before the first frame).
+
     Args:
         config: the whole `Config` (its `frontend` and `estimator.depth_noise` sections).
         intrinsics: the colour camera's, when known up front: the network loads now.
@@ -32,6 +35,7 @@ class CameraFrontEnd:
     def __init__(self, config: Any, intrinsics: Any = None) -> None:
         self.config = config
         self.last_network_ns = 0
+        self.last_report: Any = None
         self.vision: Any = None
         self.network_failures = 0
         if intrinsics is not None:
@@ -48,13 +52,25 @@ class CameraFrontEnd:
             self.vision = vision
         elif self.vision.intrinsics != intrinsics:
             # A new camera_info (another resolution): rebuild what depends on it.
+            # The frame loop counts the change (`intrinsics_changes`); the counts go on.
+            counters = self.vision.builder.counters
             self.vision.intrinsics = intrinsics
             self.vision.builder = MeasurementBuilder(
                 self.config.frontend, intrinsics, self.config.estimator.depth_noise
             )
+            self.vision.builder.counters = counters
         return self.vision
 
+    @property
+    def counters(self) -> Any:
+        return None if self.vision is None else self.vision.builder.counters
+
+    @property
+    def notes(self) -> list[str]:
+        return [] if self.vision is None else list(getattr(self.vision, "notes", []))
+
     def measure(self, frame: Any, t_ns: int) -> Measurement:
+        self.last_report = None
         vision = self._build(frame.intrinsics)
         # The bag's (or flight controller's) own velocity travels with the frame.
         ego = getattr(frame, "ego_velocity_mps", None)
@@ -65,6 +81,7 @@ class CameraFrontEnd:
             raise
         # The front end times its own network calls (detection or tracking, pose on a crop).
         self.last_network_ns = round(result.network_s * 1e9)
+        self.last_report = result.report
         measurement: Measurement = result.report.measurement
         return measurement
 

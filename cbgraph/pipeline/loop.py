@@ -1,22 +1,21 @@
-"""The real-time loop: newest frame -> front end -> estimator -> sinks, with telemetry and
-explicit, counted handling of every fault (see docs/online.md).
+"""The one frame loop: feed -> front end -> estimator(s) -> sinks, with telemetry and
+explicit, counted handling of every fault (see docs/online.md and docs/architecture.md).
 
-Per frame the loop takes the newest arrival from its `Feed` (older ones are skipped and
-counted), checks the frame, runs the network and the rest of the front end
-(`FrontEnd.measure`, which reports its network time), updates the estimator with the
-frame's own stamp, and hands an `LoopOutput` to each sink. Each stage's latency goes to
-`LatencyTelemetry`.
+Per frame the loop takes an arrival from its `Feed` (lockstep: every frame in turn;
+newest-frame: older ones are skipped and counted), checks the frame, runs the network and
+the rest of the front end (`FrontEnd.measure`, which reports its network time), updates
+every estimator with the frame's own stamp, and hands a `LoopOutput` to each sink. Each
+stage's latency goes to `LatencyTelemetry`.
 
-Faults never stop the loop and never pass a stale distance off as fresh: the output is the
-last good estimate marked stale, its variance grown with its age, and the loop carries on
-with the next frame.
+Faults never stop the loop and never pass a stale distance off as fresh: the output is
+marked stale with its reason, and the loop carries on with the next frame.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any, Protocol
 
 import numpy as np
@@ -73,6 +72,12 @@ class MeasurementFrontEnd:
         return frame
 
 
+def _ego_of(frame: Any) -> float | None:
+    """The frame's ego velocity (m/s), when it carries a number."""
+    ego = getattr(frame, "ego_velocity_mps", None)
+    return float(ego) if isinstance(ego, int | float) else None
+
+
 def validate_frame(frame: Any) -> None:
     """Reject a camera frame that cannot be used (`CorruptFrameError` says why).
 
@@ -123,48 +128,84 @@ def validate_frame(frame: Any) -> None:
 
 
 class FrameLoop:
-    """The online loop over one feed, front end and estimator.
+    """The one frame loop: a feed through the front end into one or more estimators and the
+    sinks. `cbgraph run`, `cbgraph online`, `cbgraph demo`, `follow-sim`, the ROS 2 node and
+    the benchmarks all run frames through it; they differ only in the feed (lockstep for
+    recordings and evaluation, newest-frame live), the front end and the sinks.
 
     Args:
-        feed: where frames come from (`ThreadedFeed` live, `ScheduledFeed` in tests).
-        front_end: the two-stage front end.
-        estimator: from `estimators.registry.create`.
-        config: the `online:` section.
+        feed: where frames come from (`LockstepFeed` offline, `ThreadedFeed` live,
+            `ScheduledFeed` in tests).
+        front_end: frame -> `Measurement` (the `FrontEnd` protocol).
+        estimators: one estimator, or several by kind (all see the same measurements; the
+            first kind decides freshness and is the output's `estimate`).
+        config: the `online:` section (staleness rules, telemetry window).
         clock: the loop's clock; must be the clock the feed's `capture_ns` uses.
         sinks: called with every output, fresh or stale, in order.
         validate: frame check before the front end (default `validate_frame`).
+        strict: raise the first frame fault (an `InputError`) instead of counting it.
 
-    Counters (in `telemetry.counters()`): frames (processed), fresh, stale, each fault
-    reason, and the feed's skipped frames in `summary()`.
+    The fault policy, the same for every caller (each fault is counted in
+    `telemetry.counters()` under its name, its last message in `last_errors`):
+
+    - a corrupt frame (fails `validate`, or the front end raises `InputError`), a network
+      error or a front-end error: the estimators see the frame as one without readings (its
+      stamp and ego velocity only), and the output is stale with the fault as its reason. A
+      `StreamError` before any frame was measured stops the loop (the stream cannot be read).
+    - a stamp more than `restart_jump_s` before the previous one, or a new `segment` (a
+      camera restart, a looped bag): every estimator is reset (`stamp_resets`), since it
+      would refuse every later stamp. A smaller step back, or a repeated stamp, goes to the
+      estimators, whose own `on_bad_stamp` policy answers it (`dropped_stamp`).
+    - new intrinsics (another resolution mid-stream): counted (`intrinsics_changes`); the
+      front end rebuilds what depends on them.
+    - an estimator that raises: it is reset (`estimator_error`); the output holds its last
+      good estimate.
+    - no frame for `stale_after_s`: the last good estimates held, their variance grown.
     """
 
     def __init__(
         self,
         feed: Feed,
         front_end: FrontEnd,
-        estimator: Estimator,
+        estimators: Estimator | Mapping[str, Estimator],
         *,
         config: OnlineConfig | None = None,
         clock: Clock | None = None,
         sinks: Iterable[Sink] = (),
         validate: Callable[[Any], None] = validate_frame,
+        strict: bool = False,
     ) -> None:
         self.feed = feed
         self.front_end = front_end
-        self.estimator = estimator
+        if isinstance(estimators, Mapping):
+            if not estimators:
+                raise ValueError("the loop needs at least one estimator")
+            self.estimators: dict[str, Estimator] = dict(estimators)
+        else:
+            self.estimators = {type(estimators).__name__: estimators}
+        self.primary = next(iter(self.estimators))
         self.config = config if config is not None else OnlineConfig()
         self.clock: Clock = clock if clock is not None else MonotonicClock()
         self.sinks = list(sinks)
         self.validate = validate
+        self.strict = strict
         self.telemetry = LatencyTelemetry(self.config.telemetry_window)
         self.last_errors: dict[str, str] = {}
         self._stale_after_ns = int(self.config.stale_after_s * 1e9)
         self._max_reading_age_ns = int(self.config.max_reading_age_s * 1e9)
+        self._restart_jump_ns = round(self.config.restart_jump_s * 1e9)
         self._start_ns = self.clock.now_ns()
-        self._last_good: tuple[Estimate, int] | None = None  # (estimate, capture_ns)
+        self._last_good: dict[str, tuple[Estimate, int]] = {}  # kind: (estimate, capture_ns)
         self._last_reading_t_ns: int | None = None
         self._last_t_ns: int | None = None
+        self._segment: object = None
+        self._intrinsics: object = None
         self._measured = 0  # frames through the front end (see `_raise_if_unreadable`)
+
+    @property
+    def estimator(self) -> Estimator:
+        """The first (primary) estimator."""
+        return self.estimators[self.primary]
 
     # --- the loop ------------------------------------------------------------------------
 
@@ -175,7 +216,7 @@ class FrameLoop:
         if arrival is None:
             if self.feed.finished:
                 return None
-            return self._fault("no_frames", None, f"no frame for {self.config.stale_after_s:.3f} s")
+            return self._hold("no_frames", None, f"no frame for {self.config.stale_after_s:.3f} s")
         return self._process(arrival)
 
     def run(
@@ -201,57 +242,103 @@ class FrameLoop:
             outputs += 1
         return outputs
 
+    def _restart_if_needed(self, arrival: Arrival) -> None:
+        frame = arrival.frame
+        segment = getattr(frame, "segment", None)
+        back = (
+            self._last_t_ns is not None
+            and self._last_t_ns - arrival.t_ns > self._restart_jump_ns
+        )
+        if back or (self._last_t_ns is not None and segment != self._segment):
+            # A camera restart or a looped bag: the estimators would refuse the stamp.
+            for estimator in self.estimators.values():
+                estimator.reset()
+            self._last_reading_t_ns = None
+            self.telemetry.count("stamp_resets")
+        self._segment = segment
+        self._last_t_ns = arrival.t_ns
+        intrinsics = getattr(frame, "intrinsics", None)
+        if intrinsics is not None:
+            if self._intrinsics is not None and intrinsics != self._intrinsics:
+                self.telemetry.count("intrinsics_changes")
+                self.last_errors["intrinsics_changes"] = (
+                    f"camera intrinsics changed at {arrival.t_ns} ns: {self._intrinsics} -> "
+                    f"{intrinsics}"
+                )
+            self._intrinsics = intrinsics
+
     def _process(self, arrival: Arrival) -> LoopOutput:
         clock = self.clock
         t_take = clock.now_ns()
         frame = arrival.frame
-        if self._last_t_ns is not None and arrival.t_ns <= self._last_t_ns:
-            # A camera restart or a looped bag: the estimator would refuse the stamp.
-            self.estimator.reset()
-            self.telemetry.count("stamp_resets")
-        self._last_t_ns = arrival.t_ns
-        try:
-            self.validate(frame)
-        except InputError as exc:
-            self._raise_if_unreadable(exc)
-            return self._fault("corrupt_frame", arrival, str(exc))
-        t0 = clock.now_ns()
+        self._restart_if_needed(arrival)
         front_end = self.front_end
         front_end.last_network_ns = 0
+        t0 = clock.now_ns()
+        fault: Reason = ""
+        message = ""
+        report: Any = None
         try:
+            self.validate(frame)
             measurement = front_end.measure(frame, arrival.t_ns)
+            report = getattr(front_end, "last_report", None)
+            self._measured += 1
         except InputError as exc:
             self._raise_if_unreadable(exc)
-            return self._fault("corrupt_frame", arrival, str(exc))
+            fault, message = "corrupt_frame", str(exc)
         except NetworkError as exc:
-            return self._fault("network_error", arrival, str(exc))
+            fault, message = "network_error", str(exc)
         except Exception as exc:  # a front-end failure must not stop the loop; counted
-            return self._fault("frontend_error", arrival, f"{type(exc).__name__}: {exc}")
+            fault, message = "frontend_error", f"{type(exc).__name__}: {exc}"
+        if fault:
+            # The frame exists, its readings do not: the estimators still see its stamp.
+            measurement = Measurement(t_ns=arrival.t_ns, ego_velocity_mps=_ego_of(frame))
+            self.telemetry.count(fault)
+            self.last_errors[fault] = message
         t2 = clock.now_ns()
-        self._measured += 1
         network_ns = min(int(front_end.last_network_ns), t2 - t0)
-        try:
-            estimate = self.estimator.update(measurement)
-        except Exception as exc:  # e.g. gtsam's IndeterminantLinearSystem: reset, recover
-            self.estimator.reset()
-            self._last_reading_t_ns = None
-            return self._fault("estimator_error", arrival, f"{type(exc).__name__}: {exc}")
+        estimates: dict[str, Estimate] = {}
+        for kind, estimator in self.estimators.items():
+            try:
+                estimates[kind] = estimator.update(measurement)
+            except Exception as exc:  # e.g. gtsam's IndeterminantLinearSystem: reset, recover
+                estimator.reset()
+                self.telemetry.count("estimator_error")
+                self.last_errors["estimator_error"] = f"{kind}: {type(exc).__name__}: {exc}"
+                if kind == self.primary:
+                    self._last_reading_t_ns = None
+                estimates[kind] = self._held(kind, clock.now_ns(), arrival.t_ns)
+                if kind == self.primary and not fault:
+                    fault, message = "estimator_error", self.last_errors["estimator_error"]
         t3 = clock.now_ns()
-        reason = self._freshness(estimate, arrival.t_ns)
+        estimate = estimates[self.primary]
+        reason: Reason = fault or self._freshness(estimate, arrival.t_ns)
         if reason == "":
-            self._last_good = (estimate, arrival.capture_ns)
             self.telemetry.count("fresh")
         else:
             self.telemetry.count("stale")
-            self.telemetry.count(reason)
+            if not fault:
+                self.telemetry.count(reason)
+        if fault != "estimator_error":
+            for kind, e in estimates.items():
+                if e.initialized and not e.dropped:
+                    self._last_good[kind] = (e, arrival.capture_ns)
+        if fault == "estimator_error":
+            good = self._last_good.get(self.primary)
+            age_ns = t3 - (good[1] if good is not None else arrival.capture_ns)
+        else:
+            age_ns = t3 - arrival.capture_ns
         output = LoopOutput(
             estimate=estimate,
             emitted_ns=t3,
-            age_ns=t3 - arrival.capture_ns,
+            age_ns=age_ns,
             stale=reason != "",
             reason=reason,
             frame_t_ns=arrival.t_ns,
             measurement=measurement,
+            estimates=estimates,
+            report=report,
+            message=message,
         )
         for sink in self.sinks:
             sink(output)
@@ -287,36 +374,46 @@ class FrameLoop:
     def _raise_if_unreadable(self, exc: InputError) -> None:
         """A `StreamError` before any frame was measured: the stream as it is sent (its
         encoding, its sizes) cannot be read at all, so the loop stops with the error instead
-        of reporting every frame corrupt. After good frames, one such frame is corrupt."""
-        if isinstance(exc, StreamError) and self._measured == 0:
+        of reporting every frame corrupt. After good frames, one such frame is corrupt. In
+        `strict` mode every frame fault stops the loop."""
+        if self.strict or (isinstance(exc, StreamError) and self._measured == 0):
             raise exc
 
-    def _fault(self, reason: Reason, arrival: Arrival | None, message: str) -> LoopOutput:
-        """The last good estimate, held and marked stale, after a fault."""
+    def _held(self, kind: str, now_ns: int, t_ns: int) -> Estimate:
+        """`kind`'s last good estimate held until `now_ns`, its variance grown."""
+        good = self._last_good.get(kind)
+        if good is None:
+            return Estimate.uninitialized(t_ns)
+        estimate, capture_ns = good
+        return grow_stale(
+            estimate,
+            (now_ns - capture_ns) * 1e-9,
+            rate_sigma_mps=self.config.stale_rate_sigma_mps,
+            accel_sigma_mps2=self.config.stale_accel_sigma_mps2,
+        )
+
+    def _hold(self, reason: Reason, arrival: Arrival | None, message: str) -> LoopOutput:
+        """The last good estimates, held and marked stale, when no frame came."""
         now = self.clock.now_ns()
         self.telemetry.count(reason)
         self.telemetry.count("stale")
         self.last_errors[reason] = message
-        if self._last_good is not None:
-            good, capture_ns = self._last_good
-            age_ns = now - capture_ns
-            estimate = grow_stale(
-                good,
-                age_ns * 1e-9,
-                rate_sigma_mps=self.config.stale_rate_sigma_mps,
-                accel_sigma_mps2=self.config.stale_accel_sigma_mps2,
-            )
+        t_ns = arrival.t_ns if arrival is not None else (self._last_t_ns or 0)
+        estimates = {kind: self._held(kind, now, t_ns) for kind in self.estimators}
+        good = self._last_good.get(self.primary)
+        if good is not None:
+            age_ns = now - good[1]
         else:
-            t_ns = arrival.t_ns if arrival is not None else (self._last_t_ns or 0)
-            estimate = Estimate.uninitialized(t_ns)
             age_ns = now - (arrival.capture_ns if arrival is not None else self._start_ns)
         output = LoopOutput(
-            estimate=estimate,
+            estimate=estimates[self.primary],
             emitted_ns=now,
             age_ns=age_ns,
             stale=True,
             reason=reason,
             frame_t_ns=None if arrival is None else arrival.t_ns,
+            estimates=estimates,
+            message=message,
         )
         for sink in self.sinks:
             sink(output)

@@ -19,18 +19,23 @@ import csv
 import dataclasses
 import math
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
+from itertools import islice
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
 
 from cbgraph.errors import InputError
 from cbgraph.io.csv_files import float_cell
 from cbgraph.io.json_files import write_json
-from estimators.records import Measurement
+from estimators.records import Estimate, Measurement
 from estimators.registry import capabilities
+
+if TYPE_CHECKING:
+    from cbgraph.pipeline.loop import FrontEnd
+    from cbgraph.pipeline.records import LoopOutput
 
 __all__ = ["RunOutputs", "RunResult", "TableRow", "run_offline"]
 
@@ -148,6 +153,7 @@ class _Outputs:
         self,
         outputs: RunOutputs,
         kinds: Sequence[str],
+        ground_truth: Any,
         *,
         bag_storage: str,
         with_ego: bool = False,
@@ -155,6 +161,10 @@ class _Outputs:
         from cbgraph.io.csv_files import EstimateCsvWriter, MeasurementCsvWriter
         from cbgraph.sinks.bag_writer import EstimateBagWriter
 
+        self.ground_truth = ground_truth
+        self.records: list[tuple[int, float | None, Measurement]] = []  # (t_ns, gt, m)
+        self.estimates_by_kind: dict[str, list[Estimate]] = {k: [] for k in kinds}
+        self.corrupt: list[str] = []
         self.handles: list[IO[str]] = []
         self.bags: dict[str, EstimateBagWriter] = {}
         self.estimates: dict[str, EstimateCsvWriter] = {}
@@ -183,9 +193,49 @@ class _Outputs:
         self.handles.append(handle)
         return handle
 
-    def frame_row(self, row: Sequence[str]) -> None:
-        self.frames.writerow(row)
+    def output(self, out: LoopOutput) -> None:
+        """One frame's rows in every file (a sink of the frame loop)."""
+        if out.frame_t_ns is None or out.measurement is None:
+            return  # no frame (a lockstep feed never waits); nothing to write
+        t_ns, m, report = out.frame_t_ns, out.measurement, out.report
+        if out.reason == "corrupt_frame":
+            self.corrupt.append(f"frame {t_ns} ns: {out.message}")
+        gt = self.ground_truth.lookup(t_ns).distance_m if self.ground_truth is not None else None
+        line = report.analysis.line if report is not None and report.analysis is not None else None
+        sh_line_px = None if line is None else (line.shoulder_xy_px, line.hip_xy_px)
+        self.measurements.write(m)
+        # Why a reading is missing: the front end's reason, or the frame's fault.
+        keypoint_reason = out.reason if report is None else report.keypoint_reason or ""
+        depth_reason = out.reason if report is None else report.depth_reason or ""
+        self.frames.writerow(
+            [
+                str(t_ns),
+                float_cell(gt),
+                float_cell(m.sh_px),
+                *(
+                    ("", "", "", "")
+                    if line is None
+                    else (
+                        float_cell(line.shoulder_xy_px[0]),
+                        float_cell(line.shoulder_xy_px[1]),
+                        float_cell(line.hip_xy_px[0]),
+                        float_cell(line.hip_xy_px[1]),
+                    )
+                ),
+                str(m.depth_valid_count),
+                "" if m.track_id is None else str(m.track_id),
+                keypoint_reason,
+                depth_reason,
+            ]
+        )
         self._frames_handle.flush()
+        for kind, e in out.estimates.items():
+            if e.t_ns != t_ns:  # an estimator that failed on this frame answers nothing
+                e = Estimate.uninitialized(t_ns)
+            self.estimates[kind].write(e)
+            self.bags[kind].write(m, e, sh_line_px=sh_line_px, ground_truth_m=gt)
+            self.estimates_by_kind[kind].append(e)
+        self.records.append((t_ns, gt, m))
 
     def close(self) -> None:
         for bag in self.bags.values():
@@ -216,11 +266,12 @@ def run_offline(
     max_frames: int | None = None,
     progress: bool = True,
     bag_storage: str = "mcap",
-    frontend_factory: Callable[[Any], Any] | None = None,
+    front_end: FrontEnd | None = None,
     estimator_configs: Mapping[str, Any] | None = None,
     strict: bool = False,
 ) -> RunResult:
-    """Run the pipeline over the bag `input_path`, writing into `output_dir`.
+    """Run the bag `input_path` through the frame loop (lockstep: every frame, in order),
+    writing into `output_dir`.
 
     Args:
         config: a `cbgraph.config.Config`.
@@ -228,23 +279,27 @@ def run_offline(
             measurements.
         ground_truth_csv: a `t_ns,distance_m` file (else `config.source.ground_truth`).
         max_frames: stop after this many paired frames (quick demos).
-        frontend_factory: builds the front end from the colour intrinsics (default: the
-            configured `VisionFrontend`, real network and weights).
+        front_end: the loop's front end (default: `CameraFrontEnd`, the configured network
+            and weights).
         estimator_configs: an `EstimatorConfig` per kind that should not use
             `config.estimator` (the demo runs the EKF with the paper's settings).
-        strict: stop at the first frame whose image cannot be decoded. By default such a
-            frame is counted (`corrupt_frames`, its stamp and error in the warnings), the
-            estimators see it as a frame without readings, and the run goes on.
+        strict: stop at the first frame fault. By default the loop's fault policy applies
+            (`FrameLoop`): an undecodable frame is counted (`corrupt_frames`, its stamp and
+            error in the warnings), the estimators see it as a frame without readings, and
+            the run goes on.
 
     Raises:
-        InputError (and subclasses): a bag that cannot be read, a missing topic, an image
-            that cannot be decoded, colour and depth of different sizes; the outputs of the
-            frames before the error are complete and `summary.json` records the error.
+        InputError (and subclasses): a bag that cannot be read, a missing topic, a stream
+            whose encoding or sizes cannot be read at all; the outputs of the frames before
+            the error are complete and `summary.json` records the error.
     """
     from dataclasses import replace
 
+    from cbgraph.clock import MonotonicClock
+    from cbgraph.pipeline.frontends import CameraFrontEnd
+    from cbgraph.pipeline.loop import FrameLoop
     from cbgraph.sources.bag import BagSource
-    from cbgraph.sources.errors import StreamError
+    from cbgraph.sources.feed import LockstepFeed
     from cbgraph.sources.ground_truth import ground_truth_from_bag, ground_truth_from_csv
     from estimators.registry import create
 
@@ -259,17 +314,10 @@ def run_offline(
     # Lazy frames decode on access, so that one undecodable frame can be counted and skipped.
     source = BagSource(input_path, config.source, lazy=not strict)
     writers: _Outputs | None = None
-    records: list[tuple[int, float | None, Any]] = []  # (t_ns, gt, measurement)
-    estimates: dict[str, list[Any]] = {k: [] for k in kinds}
-    counters: Any = None
-    frontend: Any = None
+    loop: FrameLoop | None = None
+    front = front_end if front_end is not None else CameraFrontEnd(config)
     ground_truth = None
-    frames_processed = 0
-    corrupt: list[str] = []
     estimators: dict[str, Any] = {}
-    segment = 0
-    stream_restarts = 0
-    decoded = 0  # frames whose images decoded
     try:
         if gt_cfg.csv is not None:
             ground_truth = ground_truth_from_csv(gt_cfg.csv, gt_cfg.max_gap_s)
@@ -283,89 +331,29 @@ def run_offline(
             )
         own = estimator_configs or {}
         estimators = {k: create(own.get(k, config.estimator), k) for k in kinds}
-        writers = _Outputs(outputs, kinds, bag_storage=bag_storage, with_ego=source.ego is not None)
+        writers = _Outputs(
+            outputs, kinds, ground_truth, bag_storage=bag_storage, with_ego=source.ego is not None
+        )
         total = source.message_count(source.color_topic)
+        frames: Iterable[Any] = source
         if max_frames is not None:
             total = min(total, max_frames)
+            frames = islice(source, max_frames)
         bar = _progress(total, progress)
+        clock = MonotonicClock()
+        loop = FrameLoop(
+            LockstepFeed(frames, clock),
+            front,
+            estimators,
+            config=config.online,
+            clock=clock,
+            sinks=[writers.output, lambda _: bar.update(1)],
+            strict=strict,
+        )
         try:
-            for frame in source:
-                if max_frames is not None and frames_processed >= max_frames:
-                    break
-                if frontend is None:
-                    frontend = (frontend_factory or _default_frontend(config))(frame.intrinsics)
-                elif frame.intrinsics != frontend.intrinsics:
-                    raise InputError(
-                        f"{source.path}: camera intrinsics changed mid-run at {frame.t_ns} ns "
-                        f"({frontend.intrinsics} -> {frame.intrinsics}); split the recording"
-                    )
-                if frame.segment != segment:
-                    # A camera restart (stamps jumped back): a new stream, so a fresh state;
-                    # the estimators would otherwise refuse every later stamp.
-                    segment = frame.segment
-                    for estimator in estimators.values():
-                        estimator.reset()
-                    stream_restarts += 1
-                try:
-                    color, depth_m = frame.color, frame.depth_m
-                except InputError as exc:
-                    if strict or (isinstance(exc, StreamError) and decoded == 0):
-                        # The stream as recorded cannot be read (its encoding, its sizes):
-                        # an error, not a run of corrupt frames ending in a table of nothing.
-                        raise
-                    corrupt.append(f"frame {frame.t_ns} ns: {exc}")
-                    color = depth_m = None
-                # The drone's own motion (the bag's twist topic) enters with the frame.
-                ego = frame.ego_velocity_mps
-                if color is None:
-                    report = None
-                    m = Measurement(t_ns=frame.t_ns, ego_velocity_mps=ego)
-                else:
-                    decoded += 1
-                    report = frontend.process(frame.t_ns, color, depth_m, ego).report
-                    m = report.measurement
-                gt = (
-                    ground_truth.lookup(frame.t_ns).distance_m if ground_truth is not None else None
-                )
-                line = (
-                    report.analysis.line
-                    if report is not None and report.analysis is not None
-                    else None
-                )
-                sh_line_px = None if line is None else (line.shoulder_xy_px, line.hip_xy_px)
-                writers.measurements.write(m)
-                writers.frame_row(
-                    [
-                        str(frame.t_ns),
-                        float_cell(gt),
-                        float_cell(m.sh_px),
-                        *(
-                            ("", "", "", "")
-                            if line is None
-                            else (
-                                float_cell(line.shoulder_xy_px[0]),
-                                float_cell(line.shoulder_xy_px[1]),
-                                float_cell(line.hip_xy_px[0]),
-                                float_cell(line.hip_xy_px[1]),
-                            )
-                        ),
-                        str(m.depth_valid_count),
-                        "" if m.track_id is None else str(m.track_id),
-                        "corrupt_frame" if report is None else report.keypoint_reason or "",
-                        "corrupt_frame" if report is None else report.depth_reason or "",
-                    ]
-                )
-                for kind, estimator in estimators.items():
-                    e = estimator.update(m)
-                    writers.estimates[kind].write(e)
-                    writers.bags[kind].write(m, e, sh_line_px=sh_line_px, ground_truth_m=gt)
-                    estimates[kind].append(e)
-                records.append((frame.t_ns, gt, m))
-                frames_processed += 1
-                bar.update(1)
+            loop.run()
         finally:
             bar.close()
-        counters = frontend.builder.counters if frontend is not None else None
         result.completed = True
     except BaseException as exc:
         result.error = f"{type(exc).__name__}: {exc}"
@@ -374,11 +362,23 @@ def run_offline(
         if writers is not None:
             writers.close()
         source.close()
+        records = writers.records if writers is not None else []
+        estimates = writers.estimates_by_kind if writers is not None else {k: [] for k in kinds}
+        faults = loop.telemetry.counters() if loop is not None else {}
         result.counts = _counts(
-            source, frames_processed, counters, ground_truth, estimates, max_frames
+            source,
+            len(records),
+            getattr(front, "counters", None),
+            ground_truth,
+            estimates,
+            max_frames,
         )
+        corrupt = writers.corrupt if writers is not None else []
         result.counts["corrupt_frames"] = len(corrupt)
-        result.counts["stream_restarts"] = stream_restarts
+        result.counts["stream_restarts"] = faults.get("stamp_resets", 0)
+        for fault in ("network_error", "frontend_error", "estimator_error", "intrinsics_changes"):
+            if faults.get(fault):
+                result.counts[fault] = faults[fault]
         result.warnings += source.notes
         result.counts["estimator_stats"] = {
             kind: dataclasses.asdict(est.stats) for kind, est in estimators.items()
@@ -386,10 +386,15 @@ def run_offline(
         result.warnings += [f"corrupt frame skipped: {c}" for c in corrupt[:20]]
         if len(corrupt) > 20:
             result.warnings.append(f"... and {len(corrupt) - 20} more corrupt frames")
+        if loop is not None:
+            result.warnings += [
+                f"{fault}: {message}"
+                for fault, message in loop.last_errors.items()
+                if fault not in ("corrupt_frame", "not_initialized", "no_reading")
+            ]
         if ground_truth is not None:
             result.warnings += ground_truth.warnings()
-        if frontend is not None:
-            result.warnings += list(getattr(frontend, "notes", []))
+        result.warnings += list(getattr(front, "notes", []))
         if ground_truth is not None and records:
             try:
                 result.table = _table(records, estimates)
@@ -400,15 +405,6 @@ def run_offline(
         result.seconds = time.monotonic() - started
         write_json(outputs.summary_json, result.summary())
     return result
-
-
-def _default_frontend(config: Any) -> Callable[[Any], Any]:
-    def build(intrinsics: Any) -> Any:
-        from cbgraph.frontend.runner import VisionFrontend
-
-        return VisionFrontend(config.frontend, intrinsics, config.estimator.depth_noise)
-
-    return build
 
 
 class _NoBar:

@@ -1,10 +1,12 @@
-"""What the online loop emits: an estimate with its age and whether it may be trusted."""
+"""What the frame loop emits: an estimate per estimator with its age and whether it may be
+trusted."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
-from typing import Literal
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any, Literal
 
 from estimators.records import Estimate, Measurement
 
@@ -12,7 +14,8 @@ __all__ = ["REASONS", "LoopOutput", "Reason", "grow_stale"]
 
 # Why an output is stale ("" when fresh):
 #   no_frames: no frame arrived for `stale_after_s`; corrupt_frame: a frame failed its
-#   checks; network_error / frontend_error: the front end raised; estimator_error: the
+#   checks; network_error / frontend_error: the front end raised (each of these three: the
+#   estimators saw the frame as one without readings); estimator_error: the
 #   estimator raised (it is reset); no_reading: the estimator ran but its newest reading is
 #   older than `max_reading_age_s`; not_initialized: no reading yet since the start or a reset;
 #   dropped_stamp: the estimator dropped the frame's stamp (`on_bad_stamp: drop`).
@@ -52,8 +55,13 @@ class LoopOutput:
         stale: True when the distance must not be used as a current reading.
         reason: why it is stale (see `REASONS`), "" when fresh.
         frame_t_ns: stamp of the frame that triggered this output (None for `no_frames`).
-        measurement: what the front end measured in that frame, when it got that far (None
-            for a fault before or inside the front end).
+        measurement: what the estimators were given for that frame: the front end's
+            measurement, or after a frame fault (corrupt frame, network or front-end error)
+            a measurement without readings at the frame's stamp (None without a frame).
+        estimates: every estimator's estimate by kind (`estimate` is the first kind's).
+        report: the front end's `cbgraph.frontend.measurement.FrameReport` for the frame
+            where it makes one (the S-H line, why a reading is missing), else None.
+        message: what went wrong, for a fault (the exception's text), else "".
     """
 
     estimate: Estimate
@@ -63,6 +71,9 @@ class LoopOutput:
     reason: Reason = ""
     frame_t_ns: int | None = None
     measurement: Measurement | None = None
+    estimates: Mapping[str, Estimate] = field(default_factory=dict)
+    report: Any = None
+    message: str = ""
 
     def __post_init__(self) -> None:
         if self.stale == (self.reason == ""):

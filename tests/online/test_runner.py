@@ -15,7 +15,7 @@ from cbgraph.pipeline.loop import FrameLoop
 from cbgraph.pipeline.records import LoopOutput, grow_stale
 from cbgraph.sources.feed import ScheduledFeed
 from estimators.config import EstimatorConfig
-from estimators.records import Estimate
+from estimators.records import Estimate, Measurement
 from estimators.registry import REGISTRY, create
 
 KINDS = sorted(REGISTRY)
@@ -149,7 +149,10 @@ def test_three_second_dropout_goes_stale_and_recovers(kit, kind: str) -> None:
     assert_never_stale_as_fresh(outputs, round(0.5e9))
 
 
-def test_corrupt_frames_are_counted_and_held(kit) -> None:
+def test_corrupt_frames_are_counted_and_coasted(kit) -> None:
+    """The one fault policy (`cbgraph run` and `cbgraph online` agree): the estimator sees a
+    corrupt frame as a frame without readings, so the output answers the frame's own stamp
+    with the estimator's prediction, marked stale."""
     stamps = kit.stamps_ns(30.0, 1.0)
     bad_depth, bad_colour = stamps[10], stamps[15]
 
@@ -166,11 +169,17 @@ def test_corrupt_frames_are_counted_and_held(kit) -> None:
     runner, outputs, _, front = make_runner(kit, stamps, make=make)
     runner.run()
     by_t = {o.frame_t_ns: o for o in outputs}
+    messages = {
+        bad_depth: "depth holds NaN or infinite values",
+        bad_colour: "colour must be an HxWx3 array, got shape (6, 8)",
+    }
     for bad, previous in ((bad_depth, stamps[9]), (bad_colour, stamps[14])):
         out = by_t[bad]
+        assert out.message == messages[bad]
         assert out.stale and out.reason == "corrupt_frame"
-        assert out.estimate.t_ns == previous and not out.estimate.depth_used
+        assert out.estimate.t_ns == bad and not out.estimate.depth_used
         assert out.estimate.variance_m2 > by_t[previous].estimate.variance_m2
+        assert out.measurement == Measurement(t_ns=bad)
         nxt = by_t[stamps[stamps.index(bad) + 1]]
         assert not nxt.stale  # recovered on the next frame
     assert runner.telemetry.counters()["corrupt_frame"] == 2
@@ -185,8 +194,11 @@ def test_network_exception_is_counted_and_recovered(kit) -> None:
     runner.run()
     by_t = {o.frame_t_ns: o for o in outputs}
     assert by_t[stamps[12]].reason == by_t[stamps[13]].reason == "network_error"
-    assert by_t[stamps[13]].estimate.t_ns == stamps[11]
+    # The estimator coasts through the failed frames, each answered at its own stamp.
+    assert [by_t[stamps[k]].estimate.t_ns for k in (12, 13)] == [stamps[12], stamps[13]]
     assert by_t[stamps[13]].estimate.variance_m2 > by_t[stamps[12]].estimate.variance_m2
+    assert by_t[stamps[12]].estimate.variance_m2 > by_t[stamps[11]].estimate.variance_m2
+    assert not by_t[stamps[13]].estimate.depth_used
     assert not by_t[stamps[14]].stale
     assert runner.telemetry.counters()["network_error"] == 2
     assert "CUDA error" in runner.last_errors["network_error"]
@@ -283,3 +295,73 @@ def test_output_needs_a_reason_exactly_when_stale() -> None:
         LoopOutput(e, 0, 0, stale=True)
     with pytest.raises(ValueError, match="stale=False needs no reason, got 'no_frames'"):
         LoopOutput(e, 0, 0, stale=False, reason="no_frames")
+
+
+# --- the one loop's rules, shared by `cbgraph run`, `online`, `demo` and `follow-sim` ---
+
+
+def test_several_estimators_see_the_same_measurements_as_when_run_alone(kit) -> None:
+    stamps = kit.stamps_ns(30.0, 1.0)
+    clock = ManualClock()
+    feed = ScheduledFeed(kit.arrivals(stamps), clock)
+    front = kit.CentreDepthFrontEnd(clock, 0, 0)
+    outputs: list[LoopOutput] = []
+    estimators = {k: create(EstimatorConfig(kind=k)) for k in KINDS}
+    loop = FrameLoop(feed, front, estimators, clock=clock, sinks=[outputs.append])
+    loop.run()
+    assert loop.primary == KINDS[0] and loop.estimator is estimators[KINDS[0]]
+    assert len(outputs) == len(stamps) and front.calls == len(stamps)
+    for kind in KINDS:
+        alone = create(EstimatorConfig(kind=kind))
+        expected = [alone.update(o.measurement) for o in outputs]
+        assert [o.estimates[kind] for o in outputs] == expected
+    assert [o.estimate for o in outputs] == [o.estimates[KINDS[0]] for o in outputs]
+
+
+def test_an_intrinsics_change_is_counted_and_the_run_goes_on(kit) -> None:
+    stamps = kit.stamps_ns(30.0, 1.0)
+    wider = dataclasses.replace(kit.CAMERA, fx_px=9.0, fy_px=9.0)
+
+    def make(t_ns):
+        frame = kit.camera_frame(t_ns)
+        return dataclasses.replace(frame, intrinsics=wider) if t_ns >= stamps[15] else frame
+
+    runner, outputs, _, _ = make_runner(kit, stamps, make=make)
+    runner.run()
+    assert runner.telemetry.counters()["intrinsics_changes"] == 1
+    assert runner.last_errors["intrinsics_changes"].startswith(
+        f"camera intrinsics changed at {stamps[15]} ns: "
+    )
+    assert all(not o.stale for o in outputs[3:])
+
+
+@pytest.mark.parametrize("policy", ["drop", "error"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_small_step_back_goes_to_the_estimator_a_large_one_restarts(kit, kind, policy) -> None:
+    stamps = kit.stamps_ns(30.0, 1.0)
+    # Frame 20 repeats frame 19's stamp minus 10 ms (a reordered frame); frame 25 on come
+    # from a restarted camera whose clock began 5 s earlier.
+    shifted = stamps[:20] + [stamps[19] - 10 * MS] + stamps[21:25]
+    shifted += [t - round(5e9) + stamps[25] for t in stamps[:6]]
+    clock = ManualClock()
+    feed = ScheduledFeed(
+        (kit.Arrival(frame=kit.camera_frame(t), t_ns=t, capture_ns=c) for t, c in
+         zip(shifted, stamps, strict=False)),
+        clock,
+    )
+    outputs: list[LoopOutput] = []
+    loop = FrameLoop(
+        feed, kit.CentreDepthFrontEnd(clock, 0, 0),
+        create(EstimatorConfig(kind=kind, on_bad_stamp=policy)),
+        clock=clock, sinks=[outputs.append],
+    )  # fmt: skip
+    loop.run()
+    if policy == "drop":
+        assert outputs[20].reason == "dropped_stamp" and outputs[20].estimate.dropped
+    else:  # the estimator refuses it: reset and counted, the track restarts
+        assert outputs[20].reason == "estimator_error"
+        assert "stamp" in outputs[20].message
+        assert loop.telemetry.counters()["estimator_error"] == 1
+    assert loop.telemetry.counters()["stamp_resets"] == 1
+    assert not outputs[24].stale
+    assert outputs[25].estimate.t_ns == shifted[25] and outputs[25].estimate.initialized
