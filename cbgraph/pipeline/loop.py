@@ -246,8 +246,7 @@ class FrameLoop:
         frame = arrival.frame
         segment = getattr(frame, "segment", None)
         back = (
-            self._last_t_ns is not None
-            and self._last_t_ns - arrival.t_ns > self._restart_jump_ns
+            self._last_t_ns is not None and self._last_t_ns - arrival.t_ns > self._restart_jump_ns
         )
         if back or (self._last_t_ns is not None and segment != self._segment):
             # A camera restart or a looped bag: the estimators would refuse the stamp.
