@@ -46,9 +46,10 @@ from cbgraph.metrics import (  # noqa: E402
     smoothed_series,
 )
 from cbgraph.paths import config_path  # noqa: E402
+from cbgraph.pipeline.evaluate import run_estimator  # noqa: E402
 from cbgraph.plots import plot_distance_and_error  # noqa: E402
 from cbgraph.sim import PAPER_FRONTEND, SCENARIOS, simulate  # noqa: E402
-from cbgraph.sim.evaluate import paper_table, raw_series, run_estimator  # noqa: E402
+from cbgraph.sim.evaluate import paper_table, raw_series  # noqa: E402
 from estimators.config import DepthNoiseConfig, EkfVariant, EstimatorConfig, GateKind  # noqa: E402
 from estimators.noise import depth_sigma_m  # noqa: E402
 from estimators.registry import capabilities, known_kinds  # noqa: E402

@@ -22,13 +22,12 @@ import numpy as np
 
 from cbgraph.config import load_config
 from cbgraph.paths import config_path
+from cbgraph.pipeline.follow import run_closed_loop, simulate_follow
 from cbgraph.sim.closed_loop import (
     FOLLOW_SCENARIOS,
     FollowMetrics,
     follow_metrics,
     plot_follow_run,
-    run_closed_loop,
-    simulate_follow,
 )
 from cbgraph.sim.scenarios import Trajectory
 

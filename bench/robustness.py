@@ -34,8 +34,9 @@ if str(REPO) not in sys.path:
 from cbgraph.config import load_config  # noqa: E402
 from cbgraph.metrics import error_stats, online_series  # noqa: E402
 from cbgraph.paths import config_path  # noqa: E402
+from cbgraph.pipeline.evaluate import run_estimator  # noqa: E402
 from cbgraph.sim import PAPER_FRONTEND, SCENARIOS, simulate  # noqa: E402
-from cbgraph.sim.evaluate import raw_series, run_estimator  # noqa: E402
+from cbgraph.sim.evaluate import raw_series  # noqa: E402
 from estimators.config import EstimatorConfig  # noqa: E402
 from estimators.ekf import VARIANTS  # noqa: E402
 

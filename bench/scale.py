@@ -38,7 +38,12 @@ from cbgraph.config import Config, load_config  # noqa: E402
 from cbgraph.frontend.monocular import PinholeModelConfig  # noqa: E402
 from cbgraph.metrics import RANGE_BANDS_M, band_label, error_by_band  # noqa: E402
 from cbgraph.sim import PAPER_FRONTEND, simulate  # noqa: E402
-from cbgraph.sim.closed_loop import follow_metrics, simulate_follow  # noqa: E402
+from cbgraph.clock import MonotonicClock  # noqa: E402
+from cbgraph.pipeline.evaluate import evaluate  # noqa: E402
+from cbgraph.pipeline.follow import simulate_follow  # noqa: E402
+from cbgraph.pipeline.loop import FrameLoop, MeasurementFrontEnd  # noqa: E402
+from cbgraph.sources.feed import LockstepFeed  # noqa: E402
+from cbgraph.sim.closed_loop import follow_metrics  # noqa: E402
 from estimators.config import EstimatorConfig, ScaleConfig  # noqa: E402
 from estimators.records import Measurement  # noqa: E402
 from estimators.registry import create, known_kinds  # noqa: E402
@@ -153,12 +158,20 @@ def convergence_runs(
                 cfg = dataclasses.replace(
                     base, scale=dataclasses.replace(base.scale, initial=prior)
                 )
+                # Through the frame loop; a sink reads the scale after every frame.
                 est = create(cfg)
-                s = np.full(len(ms), math.nan)
-                for i, m in enumerate(ms):
-                    est.update(m)
+                values: list[float] = []
+
+                def read_scale(_out, est=est, values=values) -> None:
                     value = scale_of(est)
-                    s[i] = math.nan if value is None else value[0]
+                    values.append(math.nan if value is None else value[0])
+
+                clock = MonotonicClock()
+                FrameLoop(
+                    LockstepFeed(ms, clock), MeasurementFrontEnd(), {kind: est},
+                    clock=clock, sinks=[read_scale],
+                ).run()  # fmt: skip
+                s = np.array(values)
                 teaching = np.array(
                     [
                         m.has_depth
@@ -199,13 +212,11 @@ def accuracy(
             for kind in kinds:
                 for enabled in (False, True):
                     cfg = with_scale(base_config(config, kind), enabled)
-                    est = create(cfg)
-                    d = np.empty(len(ms))
-                    t0 = time.perf_counter()
-                    for i, m in enumerate(ms):
-                        d[i] = est.update(m).distance_m
+                    results, loop = evaluate({kind: cfg}, ms)
+                    d = np.array([e.distance_m for e in results[kind]])
+                    # The loop's estimator stage: the update alone, not the loop around it.
                     per_update_us[f"{kind} {'scale' if enabled else 'fixed'}"].append(
-                        (time.perf_counter() - t0) / len(ms) * 1e6
+                        loop.telemetry.summary()["estimator"].mean_ms * 1e3
                     )
                     label = f"{kind}, {'estimated scale' if enabled else 'fixed scale'}"
                     pools[label].add(d, truth)

@@ -81,9 +81,10 @@ def run_sim(args: argparse.Namespace) -> int:
     from cbgraph.io.csv_files import EstimateCsvWriter, MeasurementCsvWriter
     from cbgraph.metrics import error_stats, online_series, smoothed_series
     from cbgraph.paths import config_path
+    from cbgraph.pipeline.evaluate import run_estimators
     from cbgraph.plots import plot_distance_and_error
     from cbgraph.sim import PAPER_FRONTEND, simulate
-    from cbgraph.sim.evaluate import paper_table, raw_series, run_estimator
+    from cbgraph.sim.evaluate import paper_table, raw_series
     from cbgraph.sim.truth import write_truth_csv
     from estimators.registry import capabilities
 
@@ -95,8 +96,8 @@ def run_sim(args: argparse.Namespace) -> int:
     out: Path = args.output
     out.mkdir(parents=True, exist_ok=True)
 
-    ekf, _ = run_estimator(paper.estimator, measurements)
-    smoother, _smoother_obj = run_estimator(default.estimator, measurements)
+    runs = run_estimators({"ekf": paper.estimator, "smoother": default.estimator}, measurements)
+    ekf, smoother = runs["ekf"][0], runs["smoother"][0]
     raw = raw_series(measurements)
     ekf_m = online_series(ekf).distance_m
     sm_on = online_series(smoother).distance_m

@@ -30,23 +30,32 @@ def run(args: argparse.Namespace) -> int:
     from cbgraph.config import load_config, with_estimator
     from cbgraph.io.atomic import atomic_text, refuse_overwriting_input
     from cbgraph.io.csv_files import EstimateCsvWriter, read_measurements
-    from estimators.registry import capabilities, create
+    from cbgraph.pipeline.evaluate import evaluate
+    from estimators.registry import capabilities
 
     refuse_overwriting_input(args.output, args.measurements)
     config = with_estimator(load_config(args.config), args.estimator)
     data = read_measurements(args.measurements)
-    estimator = create(config.estimator)
+    kind = config.estimator.kind
     # Written beside the target and renamed into place at the end: an interrupted run
     # leaves the previous OUT.csv as it was, never a truncated one that still parses.
     with atomic_text(args.output) as handle:
-        writer = EstimateCsvWriter(handle, smoothed=capabilities(config.estimator.kind).smoothed)
-        for m in data.measurements:
-            writer.write(estimator.update(m))
+        writer = EstimateCsvWriter(handle, smoothed=capabilities(kind).smoothed)
+        estimates, loop = evaluate({kind: config.estimator}, data.measurements)
+        for e in estimates[kind]:
+            writer.write(e)
     for cell in data.bad_cells:
         print(f"{args.measurements}: {cell}: read as a missing reading", file=sys.stderr)
-    counters = ", ".join(f"{k} {v}" for k, v in dataclasses.asdict(estimator.stats).items())
+    for fault, message in loop.last_errors.items():
+        if fault == "estimator_error":
+            n = loop.telemetry.counters()[fault]
+            print(f"{args.measurements}: {n} estimator error(s), last: {message}", file=sys.stderr)
+    stats = loop.estimators[kind].stats
+    counters = ", ".join(f"{k} {v}" for k, v in dataclasses.asdict(stats).items())
+    resets = loop.telemetry.counters().get("stamp_resets", 0)
     print(
-        f"{len(data.measurements)} rows -> {args.output} ({config.estimator.kind}); "
+        f"{len(data.measurements)} rows -> {args.output} ({kind}); "
         f"bad cells {len(data.bad_cells)}; {counters}"
+        + (f"; stamp resets {resets}" if resets else "")
     )
     return 0

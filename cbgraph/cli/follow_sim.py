@@ -56,12 +56,12 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 
 def _run(args: argparse.Namespace) -> int:
     from cbgraph.config import load_config
+    from cbgraph.pipeline.follow import simulate_follow
     from cbgraph.sim.closed_loop import (
         SAFETY_BAND_M,
         estimator_kinds,
         follow_metrics,
         plot_follow_run,
-        simulate_follow,
     )
     from cbgraph.sim.scenarios import SCENARIOS
 

@@ -91,8 +91,8 @@ class SimFrameFrontEnd:
 
     last_network_ns = 0
 
-    def __init__(self, config: Any) -> None:
-        self.frontend_config = config.frontend
+    def __init__(self, frontend: Any) -> None:
+        self.frontend_config = frontend  # a `FrontendConfig`
 
     def measure(self, frame: Any, t_ns: int) -> Measurement:
         from dataclasses import replace
@@ -108,7 +108,7 @@ def build_front_end(config: Any, kind: str = "camera") -> FrontEnd:
     if kind == "camera":
         return CameraFrontEnd(config)
     if kind == "sim_frames":
-        return SimFrameFrontEnd(config)
+        return SimFrameFrontEnd(config.frontend)
     if kind == "measurements":
         return MeasurementFrontEnd()
     raise ValueError(

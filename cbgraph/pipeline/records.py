@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 from estimators.records import Estimate, Measurement
 
@@ -30,16 +30,7 @@ Reason = Literal[
     "not_initialized",
     "dropped_stamp",
 ]
-REASONS: tuple[str, ...] = (
-    "no_frames",
-    "corrupt_frame",
-    "network_error",
-    "frontend_error",
-    "estimator_error",
-    "no_reading",
-    "not_initialized",
-    "dropped_stamp",
-)
+REASONS: tuple[str, ...] = tuple(r for r in get_args(Reason) if r)
 
 
 @dataclass(frozen=True, slots=True)

@@ -35,17 +35,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cbgraph.camera import CameraIntrinsics
-from cbgraph.control import ControlConfig, FollowController, VelocityCommand
+from cbgraph.control import ControlConfig, VelocityCommand
 from cbgraph.frontend.config import FrontendConfig
 from cbgraph.frontend.shline import ShLineMissing, sh_line_from_keypoints
 from cbgraph.sim.body import keypoints_camera_m, torso_half_width_m
 from cbgraph.sim.config import SimConfig
 from cbgraph.sim.depth import render_depth
-from cbgraph.sim.run import PAPER_FRONTEND, SimFrame, SimRun, camera_for, measurement_from_frame
-from cbgraph.sim.scenarios import OUTDOOR_SCENARIOS, Trajectory, make_trajectory
+from cbgraph.sim.run import PAPER_FRONTEND, SimFrame, SimRun, measurement_from_frame
+from cbgraph.sim.scenarios import OUTDOOR_SCENARIOS, Trajectory
 from estimators.config import EstimatorConfig
-from estimators.records import Estimate, Measurement
-from estimators.registry import create, known_kinds
+from estimators.records import Measurement
+from estimators.registry import known_kinds
 
 __all__ = [
     "FOLLOW_SCENARIOS",
@@ -58,8 +58,6 @@ __all__ = [
     "estimator_kinds",
     "follow_metrics",
     "plot_follow_run",
-    "run_closed_loop",
-    "simulate_follow",
 ]
 
 # The paper's outdoor operating range.
@@ -197,6 +195,15 @@ class ClosedLoopSensor:
     def observe(self, k: int, t_ns: int, pose: RelativePose) -> tuple[Measurement, float | None]:
         """Frame k's measurement and the target's horizontal image position (pixels; None
         when the front end found no S-H line)."""
+        frame, target_u = self.frame(k, t_ns, pose)
+        return measurement_from_frame(frame, self.frontend), target_u
+
+    def frame(
+        self, k: int, t_ns: int, pose: RelativePose, ego_velocity_mps: float | None = None
+    ) -> tuple[SimFrame, float | None]:
+        """Frame k's raw inputs (keypoints and the depth window the S-H line can reach)
+        and the target's horizontal image position (pixels; None when the front end will
+        find no S-H line)."""
         cfg = self.run.config
         kc, dc = cfg.keypoints, cfg.depth
         cam = self.camera
@@ -209,7 +216,7 @@ class ClosedLoopSensor:
         if pose.z_m <= dc.min_range_m:
             # Behind or at the lens: nothing to see (counted).
             self.out_of_view += 1
-            return Measurement(t_ns=t_ns), None
+            return self._empty_frame(k, t_ns, pose, ego_velocity_mps), None
 
         person = self.run.person
         kp3 = keypoints_camera_m(person, pose.x_m, pose.y_m, pose.z_m, pose.pitch_rad, pose.yaw_rad)
@@ -278,8 +285,24 @@ class ClosedLoopSensor:
             depth_m=depth,
             truth_m=pose.z_m,
             camera=cam,
+            ego_velocity_mps=ego_velocity_mps,
         )
-        return measurement_from_frame(frame, self.frontend), target_u
+        return frame, target_u
+
+    def _empty_frame(
+        self, k: int, t_ns: int, pose: RelativePose, ego_velocity_mps: float | None
+    ) -> SimFrame:
+        cam = self.camera
+        return SimFrame(
+            index=k,
+            t_ns=t_ns,
+            keypoints_xy=None,
+            confidences=None,
+            depth_m=np.zeros((cam.height_px, cam.width_px)),
+            truth_m=pose.z_m,
+            camera=cam,
+            ego_velocity_mps=ego_velocity_mps,
+        )
 
 
 @dataclass(frozen=True)
@@ -359,133 +382,6 @@ class FollowRun:
 
 def _fmt(value: float) -> str:
     return "" if math.isnan(value) else f"{value + 0.0:.6g}"  # + 0.0: no "-0"
-
-
-def _truth_estimate(t_ns: int, distance_m: float, rate_mps: float) -> Estimate:
-    # The oracle: the true distance and rate, with a nominal 1 mm sigma, "using a reading".
-    return Estimate(t_ns, distance_m, rate_mps, 1e-6, depth_used=True, keypoint_used=True)
-
-
-def run_closed_loop(
-    config: LoopConfig,
-    trajectory: Trajectory,
-    *,
-    estimator: str | None = None,
-    seed: int = 0,
-    frontend: FrontendConfig = PAPER_FRONTEND,
-) -> FollowRun:
-    """Fly the follow controller around `trajectory`'s person (see the module docstring).
-
-    `estimator`: a registry kind or `truth`; None: `config.estimator.kind`. The trajectory
-    must be sampled at `config.sim.rate_hz` (it sets the frames of the sensor model).
-    """
-    kind = config.estimator.kind if estimator is None else estimator
-    if kind not in estimator_kinds():
-        raise ValueError(f"unknown estimator {kind!r}; known: {', '.join(estimator_kinds())}")
-    ctl_cfg: ControlConfig = config.control
-    sim_run = SimRun(trajectory, seed, config.sim)
-    sensor = ClosedLoopSensor(sim_run, frontend)
-    controller = FollowController(ctl_cfg, sensor.camera)
-    est = None if kind == TRUTH else create(config.estimator, kind)
-    drone = DroneState(alt_m=ctl_cfg.drone.start_altitude_m)
-    tau_v, tau_r = ctl_cfg.drone.velocity_time_constant_s, ctl_cfg.drone.yaw_rate_time_constant_s
-
-    n = len(trajectory)
-    rows: dict[str, NDArray[np.float64]] = {
-        name: np.full(n, np.nan)
-        for name in (
-            "true",
-            "range",
-            "lateral",
-            "estimate",
-            "sigma",
-            "keypoint",
-            "depth",
-            "dx",
-            "dy",
-            "dalt",
-            "dpsi",
-            "dfwd",
-            "ego",
-        )
-    }
-    commands: list[VelocityCommand] = []
-    prev: tuple[int, float] | None = None
-    for k in range(n):
-        t_ns = int(trajectory.t_ns[k])
-        pose = relative_pose(drone, trajectory, k, float(sim_run.pitch_rad[k]))
-        # Camera axis velocity, positive away from the person (Measurement's convention).
-        ego = -drone.forward_speed_mps()
-        measurement, target_u = sensor.observe(k, t_ns, pose)
-        measurement = replace(measurement, ego_velocity_mps=ego)
-        if est is None:
-            rate = 0.0 if prev is None else (pose.z_m - prev[1]) / ((t_ns - prev[0]) / 1e9)
-            estimate = _truth_estimate(t_ns, pose.z_m, rate)
-            target_u = sensor.camera.cx_px + sensor.camera.fx_px * pose.x_m / pose.z_m
-        else:
-            estimate = est.update(measurement)
-        prev = (t_ns, pose.z_m)
-        command = controller.step(t_ns, estimate, target_u_px=target_u, ego_velocity_mps=ego)
-        commands.append(command)
-        for name, value in (
-            ("true", pose.z_m),
-            ("range", pose.range_m),
-            ("lateral", pose.x_m),
-            ("estimate", estimate.distance_m),
-            ("sigma", math.sqrt(estimate.variance_m2)),
-            ("keypoint", measurement.keypoint_m if measurement.has_keypoint else math.nan),
-            ("depth", measurement.depth_m if measurement.has_depth else math.nan),
-            ("dx", drone.x_m),
-            ("dy", drone.y_m),
-            ("dalt", drone.alt_m),
-            ("dpsi", drone.heading_rad),
-            ("dfwd", drone.forward_speed_mps()),
-            ("ego", measurement.ego_velocity_mps),
-        ):
-            rows[name][k] = float(value) if value is not None else math.nan
-        if k + 1 < n:
-            drone.step(command, (int(trajectory.t_ns[k + 1]) - t_ns) / 1e9, tau_v, tau_r)
-
-    return FollowRun(
-        scenario=trajectory.name,
-        estimator=kind,
-        seed=seed,
-        setpoint_m=ctl_cfg.setpoint_m,
-        t_ns=trajectory.t_ns.copy(),
-        true_distance_m=rows["true"],
-        range_m=rows["range"],
-        lateral_m=rows["lateral"],
-        estimate_m=rows["estimate"],
-        sigma_m=rows["sigma"],
-        keypoint_m=rows["keypoint"],
-        depth_m=rows["depth"],
-        person_x_m=trajectory.z_m.astype(np.float64).copy(),
-        person_y_m=trajectory.x_m.astype(np.float64).copy(),
-        drone_x_m=rows["dx"],
-        drone_y_m=rows["dy"],
-        drone_alt_m=rows["dalt"],
-        drone_heading_rad=rows["dpsi"],
-        drone_forward_mps=rows["dfwd"],
-        ego_velocity_mps=rows["ego"],
-        commands=tuple(commands),
-        out_of_view_frames=sensor.out_of_view,
-        rate_hz=config.sim.rate_hz,
-    )
-
-
-def simulate_follow(
-    config: LoopConfig,
-    scenario: str = "outdoor_walk",
-    *,
-    estimator: str | None = None,
-    seed: int = 0,
-    max_duration_s: float | None = None,
-) -> FollowRun:
-    """`run_closed_loop` on the sim's scenario `scenario` at `config.sim.rate_hz`."""
-    trajectory = make_trajectory(
-        scenario, camera_for(config.sim), config.sim.rate_hz, max_duration_s=max_duration_s
-    )
-    return run_closed_loop(config, trajectory, estimator=estimator, seed=seed)
 
 
 @dataclass(frozen=True)

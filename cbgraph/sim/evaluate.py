@@ -1,7 +1,6 @@
-"""Run estimators over a simulated run and line their outputs up with the ground truth.
-
-Shared by `bench/accuracy.py` and `cbgraph demo`. Estimators are built only through
-`estimators.registry.create`.
+"""The front end's raw readings of a simulated run, and the paper's table of errors against
+ground truth. Shared by `bench/accuracy.py` and `cbgraph demo`; the estimators run through
+the frame loop (`cbgraph.pipeline.evaluate.run_estimators`).
 """
 
 from __future__ import annotations
@@ -14,12 +13,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cbgraph.metrics import ErrorStats
-from estimators.base import Estimator
-from estimators.config import EstimatorConfig
-from estimators.records import Estimate, Measurement
-from estimators.registry import create
+from estimators.records import Measurement
 
-__all__ = ["RawSeries", "paper_table", "raw_series", "run_estimator"]
+__all__ = ["RawSeries", "paper_table", "raw_series"]
 
 
 @dataclass(frozen=True)
@@ -36,25 +32,6 @@ def raw_series(measurements: Sequence[Measurement]) -> RawSeries:
         keypoint_m=np.array([m.keypoint_m if m.has_keypoint else math.nan for m in measurements]),
         depth_m=np.array([m.depth_m if m.has_depth else math.nan for m in measurements]),
     )
-
-
-def run_estimator(
-    config: EstimatorConfig, measurements: Sequence[Measurement]
-) -> tuple[list[Estimate], Estimator]:
-    """A fresh estimator of `config.kind` over every measurement, in order.
-
-    Raises:
-        RuntimeError: the estimator returned an estimate for another stamp (a broken
-            contract: one estimate per measurement, answering its stamp).
-    """
-    estimator = create(config)
-    estimates = [estimator.update(m) for m in measurements]
-    for m, e in zip(measurements, estimates, strict=True):
-        if e.t_ns != m.t_ns:
-            raise RuntimeError(
-                f"{config.kind}: estimate stamp {e.t_ns} answers measurement {m.t_ns}"
-            )
-    return estimates, estimator
 
 
 def paper_table(rows: Sequence[tuple[str, ErrorStats]], *, markdown: bool = True) -> str:

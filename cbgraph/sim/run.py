@@ -75,6 +75,8 @@ class SimFrame:
     confidences: (17,) keypoint confidences, or None.
     depth_m: (H, W) depth aligned to the colour image, metres, 0 = no depth.
     truth_m: the ground-truth distance (not something a front end sees).
+    ego_velocity_mps: the camera's own velocity along its axis, m/s, positive away from
+        the person (the closed loop's drone), or None; it enters the measurement.
     """
 
     index: int
@@ -84,6 +86,7 @@ class SimFrame:
     depth_m: NDArray[np.float64]
     truth_m: float
     camera: CameraIntrinsics
+    ego_velocity_mps: float | None = None
 
 
 def _ar1(rng: np.random.Generator, n: int, dt_s: float, tau_s: float) -> NDArray[np.float64]:
@@ -323,10 +326,11 @@ def _measure(
     camera: CameraIntrinsics,
     frontend: FrontendConfig,
     sampler: Callable[[ShLine], DepthSamples],
+    ego_velocity_mps: float | None = None,
 ) -> Measurement:
     """The front end on one frame's keypoints, with `sampler` giving the depth samples."""
     if keypoints_xy is None or confidences is None:
-        return Measurement(t_ns=t_ns)
+        return Measurement(t_ns=t_ns, ego_velocity_mps=ego_velocity_mps)
     line = sh_line_from_keypoints(
         keypoints_xy,
         confidences,
@@ -334,7 +338,7 @@ def _measure(
         on_partial=frontend.shline.on_partial,
     )
     if isinstance(line, ShLineMissing):
-        return Measurement(t_ns=t_ns, track_id=TRACK_ID)
+        return Measurement(t_ns=t_ns, track_id=TRACK_ID, ego_velocity_mps=ego_velocity_mps)
     mono = build_model(frontend.monocular).estimate(line.sh_px, camera.fx_px)
     samples = sampler(line)
     cfg = frontend.depth
@@ -354,6 +358,7 @@ def _measure(
         depth_valid_count=samples.n_valid,
         keypoint_confidence=line.min_confidence,
         track_id=TRACK_ID,
+        ego_velocity_mps=ego_velocity_mps,
     )
 
 
@@ -368,6 +373,7 @@ def measurement_from_frame(
         frame.camera,
         frontend,
         lambda line: _sample(frame.depth_m, line, frontend.depth),
+        frame.ego_velocity_mps,
     )
 
 

@@ -13,13 +13,12 @@ import pytest
 from cbgraph.cli.main import main
 from cbgraph.config import Config
 from cbgraph.control import VelocityCommand
+from cbgraph.pipeline.follow import run_closed_loop, simulate_follow
 from cbgraph.sim.closed_loop import (
     ClosedLoopSensor,
     DroneState,
     RelativePose,
     follow_metrics,
-    run_closed_loop,
-    simulate_follow,
 )
 from cbgraph.sim.run import simulate
 from cbgraph.sim.scenarios import Trajectory

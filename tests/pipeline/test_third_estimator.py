@@ -1,20 +1,23 @@
 """A third estimator, registered by this test alone, runs through `cbgraph run`, `cbgraph
 online`, `cbgraph estimate`, `cbgraph follow-sim` and `bench/accuracy.py` with no other
 file touched: they find estimators through the registry and ask their `capabilities`,
-never their names (issue 12)."""
+never their names; and every one of its updates happens inside the one frame loop
+(`FrameLoop`), whichever command runs it (issue 12)."""
 
 from __future__ import annotations
 
 import csv
 import sys
 from pathlib import Path
-from typing import ClassVar
+from collections.abc import Iterator
+from typing import Any, ClassVar
 
 import numpy as np
 import pytest
 
 from cbgraph.camera import CameraIntrinsics
 from cbgraph.cli.main import main
+from cbgraph.pipeline.loop import FrameLoop
 from cbgraph.sample.recording import RecordingWriter
 from estimators.base import Capabilities, EstimatorStats
 from estimators.config import EstimatorConfig
@@ -29,6 +32,7 @@ class LatestReading:
     """The newest depth reading, else the newest keypoint, with a fixed 0.2 m sigma."""
 
     capabilities: ClassVar[Capabilities] = Capabilities()
+    updates: ClassVar[int] = 0  # every instance's updates, for the one-loop check
 
     def __init__(self, config: EstimatorConfig) -> None:
         self.config = config
@@ -37,6 +41,7 @@ class LatestReading:
 
     def update(self, measurement: Measurement) -> Estimate:
         self.stats.updates += 1
+        LatestReading.updates += 1
         for value in (measurement.depth_m, measurement.keypoint_m):
             if usable(value):
                 assert value is not None
@@ -53,9 +58,22 @@ class LatestReading:
 
 
 @pytest.fixture
-def toy(monkeypatch: pytest.MonkeyPatch) -> str:
+def toy(monkeypatch: pytest.MonkeyPatch) -> Iterator[str]:
+    """The toy registered; afterwards, a check that the loop made every one of its updates:
+    `FrameLoop._process` is wrapped to count the frames it hands a toy."""
     monkeypatch.setitem(REGISTRY, "toy", LatestReading)
-    return "toy"
+    monkeypatch.setattr(LatestReading, "updates", 0)
+    in_loop = [0]
+    process = FrameLoop._process
+
+    def counting(self: FrameLoop, arrival: Any) -> Any:
+        in_loop[0] += sum(isinstance(e, LatestReading) for e in self.estimators.values())
+        return process(self, arrival)
+
+    monkeypatch.setattr(FrameLoop, "_process", counting)
+    yield "toy"
+    assert LatestReading.updates > 0
+    assert in_loop[0] == LatestReading.updates, "the toy was updated outside FrameLoop"
 
 
 def rows(path: Path) -> list[dict[str, str]]:
