@@ -7,8 +7,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
-__all__ = ["Estimate", "Measurement", "SmoothedEstimate", "usable"]
+Status = Literal["", "tracking", "coasting", "lost"]
+"""What an estimate is worth, as the frame loop judges it (`cbgraph.pipeline.loop`):
+`tracking` (a reading within `online.max_reading_age_s`), `coasting` (none since, for at
+most `online.max_coast_s`: a prediction), `lost` (no track: the distance is empty). ""
+from an estimator called outside the loop."""
+STATUSES: tuple[str, ...] = ("tracking", "coasting", "lost")
+
+__all__ = ["STATUSES", "Estimate", "Measurement", "SmoothedEstimate", "Status", "usable"]
 
 
 def usable(value: float | None) -> bool:
@@ -88,6 +96,7 @@ class Estimate:
             lag. One frame per update: a frame marginalised in the same update as an older
             one, or dropped with its window (a lost track), never gets one; the smoother
             counts those in `stats.smoothed_skipped`.
+        status: the frame loop's verdict on it (see `Status`); "" from an estimator alone.
     """
 
     t_ns: int
@@ -100,9 +109,10 @@ class Estimate:
     initialized: bool = True
     dropped: bool = False
     smoothed: SmoothedEstimate | None = None
+    status: Status = ""
 
     @staticmethod
-    def uninitialized(t_ns: int) -> Estimate:
+    def uninitialized(t_ns: int, status: Status = "") -> Estimate:
         """The answer to a measurement that arrives before any usable reading."""
         return Estimate(
             t_ns=t_ns,
@@ -110,4 +120,5 @@ class Estimate:
             rate_mps=math.nan,
             variance_m2=math.inf,
             initialized=False,
+            status=status,
         )

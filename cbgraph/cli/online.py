@@ -31,6 +31,7 @@ OUTPUT_COLUMNS = (
     "age_s",
     "stale",
     "reason",
+    "status",
 )
 
 
@@ -106,6 +107,7 @@ class _Files:
                 f"{out.age_s:.6f}",
                 int(out.stale),
                 out.reason,
+                e.status,
             ]
         )
         self._handles[1].flush()

@@ -4,7 +4,8 @@ One `step` per frame: the newest `Estimate`, optionally the target's horizontal 
 position (for yaw) and the drone's own velocity along the camera axis (for feedforward),
 in; one `VelocityCommand` out. The rules, in order of precedence:
 
-1. Stale (no reading for `max_estimate_age_s`, or no initialized estimate) or uncertain
+1. Stale (no reading for `max_estimate_age_s`, no initialized estimate, or an estimate the
+   frame loop calls `coasting` or `lost`) or uncertain
    (sigma > `max_sigma_m`): hold (vx -> 0); after `hold_timeout_s`, the configured
    `lost_action` (back off / climb) for at most `lost_action_max_s`, then hold again.
 2. Minimum-distance guard: while d_est < min_distance_m or d_est - k sigma < min_distance_m,
@@ -105,7 +106,10 @@ class FollowController:
             if self._last_reading_t_ns is not None
             else math.inf
         )
-        stale = not initialized or age_s > cfg.max_estimate_age_s
+        # The frame loop's verdict counts too: a coasting estimate is a prediction, a lost
+        # one no estimate at all; neither may bring the drone closer.
+        status = estimate.status if estimate is not None else ""
+        stale = not initialized or age_s > cfg.max_estimate_age_s or status in ("coasting", "lost")
         uncertain = initialized and not sigma_m <= cfg.max_sigma_m
 
         yaw_rate = 0.0

@@ -22,6 +22,7 @@ __all__ = [
     "ESTIMATE_COLUMNS",
     "MEASUREMENT_COLUMNS",
     "SMOOTHED_COLUMNS",
+    "STATUS_COLUMN",
     "BadCell",
     "EstimateCsvWriter",
     "MeasurementCsvWriter",
@@ -33,6 +34,9 @@ __all__ = [
 MEASUREMENT_COLUMNS = ("t_ns", "keypoint_m", "keypoint_sigma_m", "depth_m", "depth_sigma_m")
 OPTIONAL_MEASUREMENT_COLUMNS = ("ego_velocity_mps",)
 ESTIMATE_COLUMNS = ("t_ns", "distance_m", "rate_mps", "variance_m2", "depth_used")
+# Written after ESTIMATE_COLUMNS: `tracking` | `coasting` | `lost` (the frame loop's
+# `Estimate.status`); readers accept files without it (written before it existed).
+STATUS_COLUMN = "status"
 SMOOTHED_COLUMNS = ("smoothed_t_ns", "smoothed_distance_m", "smoothed_variance_m2")
 
 
@@ -184,13 +188,17 @@ class MeasurementCsvWriter:
 
 
 class EstimateCsvWriter:
-    """Writes estimates row by row; `smoothed=True` adds the smoother's lagged columns."""
+    """Writes estimates row by row: `ESTIMATE_COLUMNS`, the status, and with
+    `smoothed=True` the smoother's lagged columns. A `lost` or uninitialised row has an
+    empty distance, rate and variance."""
 
     def __init__(self, handle: IO[str], *, smoothed: bool) -> None:
         self._handle = handle
         self._smoothed = smoothed
         self._writer = csv.writer(handle, lineterminator="\n")
-        self._writer.writerow(ESTIMATE_COLUMNS + (SMOOTHED_COLUMNS if smoothed else ()))
+        self._writer.writerow(
+            (*ESTIMATE_COLUMNS, STATUS_COLUMN, *(SMOOTHED_COLUMNS if smoothed else ()))
+        )
 
     def write(self, e: Estimate) -> None:
         initialized = e.initialized
@@ -200,6 +208,7 @@ class EstimateCsvWriter:
             float_cell(e.rate_mps) if initialized else "",
             float_cell(e.variance_m2) if initialized else "",
             "1" if e.depth_used else "0",
+            e.status,
         ]
         if self._smoothed:
             s = e.smoothed

@@ -3,7 +3,8 @@
 In: `sensor_msgs/Image` colour + aligned depth + `sensor_msgs/CameraInfo` -> a
 `cbgraph.sources.bag.Frame`. Out: an `LoopOutput` -> `sensor_msgs/Range` (NaN range while
 stale, REP 117's "no valid reading") and `std_msgs/Float64MultiArray` [distance_m,
-variance_m2, rate_mps, age_s, stale] (always the held value, flagged); the loop's summary ->
+variance_m2, rate_mps, age_s, stale, status] (always the held value, flagged; status 0
+tracking, 1 coasting, 2 lost, NaN without one, as `STATUS_CODES`); the loop's summary ->
 `diagnostic_msgs/DiagnosticArray`.
 
 Messages are built through a `MessageFactory`, so the same code makes rosbags' dataclasses
@@ -20,6 +21,7 @@ import numpy as np
 
 from cbgraph.pipeline.config import Ros2Config
 from cbgraph.pipeline.records import LoopOutput
+from estimators.records import STATUSES
 
 __all__ = [
     "ESTIMATE_LAYOUT",
@@ -32,7 +34,16 @@ __all__ = [
     "range_message",
 ]
 
-ESTIMATE_LAYOUT: tuple[str, ...] = ("distance_m", "variance_m2", "rate_mps", "age_s", "stale")
+ESTIMATE_LAYOUT: tuple[str, ...] = (
+    "distance_m",
+    "variance_m2",
+    "rate_mps",
+    "age_s",
+    "stale",
+    "status",
+)
+# The estimate's status as a number in the Float64MultiArray (its position in STATUSES).
+STATUS_CODES: dict[str, float] = {status: float(i) for i, status in enumerate(STATUSES)}
 
 # diagnostic_msgs/DiagnosticStatus levels (bytes in ROS 2).
 OK, WARN, ERROR = 0, 1, 2
@@ -210,7 +221,14 @@ def estimate_message(factory: MessageFactory, output: LoopOutput) -> Any:
         stride=len(ESTIMATE_LAYOUT),
     )
     layout = factory.make("std_msgs/msg/MultiArrayLayout", dim=[dim], data_offset=0)
-    values = (e.distance_m, e.variance_m2, e.rate_mps, output.age_s, 1.0 if output.stale else 0.0)
+    values = (
+        e.distance_m,
+        e.variance_m2,
+        e.rate_mps,
+        output.age_s,
+        1.0 if output.stale else 0.0,
+        STATUS_CODES.get(e.status, math.nan),
+    )
     return factory.make(
         "std_msgs/msg/Float64MultiArray", layout=layout, data=factory.float64_array(values)
     )

@@ -66,6 +66,10 @@ class OnlineConfig:
     replay_speed: bag replay speed (1.0 = the recorded rate; 2.0 = twice as fast).
     restart_jump_s: a frame stamp earlier than the previous frame's by more than this is a
         new stream (a camera restart, a looped bag): the estimators start afresh, seconds.
+    max_coast_s: the longest an estimate may coast on its motion model without a reading,
+        seconds; past it the track is `lost` (an empty distance, the estimator reset, so
+        that a person who comes back starts a fresh track). Estimates with no reading for
+        more than `max_reading_age_s` and at most this long are `coasting`.
     """
 
     stale_after_s: float = bounded(0.3, gt=0, le=60)
@@ -76,6 +80,7 @@ class OnlineConfig:
     sim_rate_hz: float = bounded(30.0, gt=0, le=1000)
     replay_speed: float = bounded(1.0, gt=0, le=math.inf)
     restart_jump_s: float = bounded(1.0, gt=0, le=3600)
+    max_coast_s: float = bounded(2.0, gt=0, le=3600)
     realsense: RealSenseConfig = field(default_factory=RealSenseConfig)
     ros2: Ros2Config = field(default_factory=Ros2Config)
 
@@ -90,5 +95,10 @@ class OnlineConfig:
                 "replay_speed",
             ),
         )
+        if self.max_coast_s < self.max_reading_age_s:
+            raise ValueError(
+                f"max_coast_s ({self.max_coast_s}) must be at least max_reading_age_s "
+                f"({self.max_reading_age_s})"
+            )
         if self.stale_rate_sigma_mps < 0 or self.stale_accel_sigma_mps2 < 0:
             raise ValueError("stale_rate_sigma_mps and stale_accel_sigma_mps2 must be >= 0")

@@ -161,6 +161,11 @@ class FrameLoop:
     - an estimator that raises: it is reset (`estimator_error`); the output holds its last
       good estimate.
     - no frame for `stale_after_s`: the last good estimates held, their variance grown.
+
+    Every estimate leaves the loop with its `status`: `tracking` while its newest reading is
+    at most `max_reading_age_s` old, `coasting` (a prediction) up to `max_coast_s`, then
+    `lost`: an empty distance, never a coasted or negative one, and the estimator is reset
+    so that a person who comes back starts a fresh track (`tracks_lost`).
     """
 
     def __init__(
@@ -196,7 +201,10 @@ class FrameLoop:
         self._restart_jump_ns = round(self.config.restart_jump_s * 1e9)
         self._start_ns = self.clock.now_ns()
         self._last_good: dict[str, tuple[Estimate, int]] = {}  # kind: (estimate, capture_ns)
+        self._good_capture_ns: int | None = None  # the primary's last good, kept when lost
         self._last_reading_t_ns: int | None = None
+        self._reading_t_ns: dict[str, int] = {}  # kind: stamp of its newest used reading
+        self._max_coast_ns = round(self.config.max_coast_s * 1e9)
         self._last_t_ns: int | None = None
         self._segment: object = None
         self._intrinsics: object = None
@@ -253,6 +261,7 @@ class FrameLoop:
             for estimator in self.estimators.values():
                 estimator.reset()
             self._last_reading_t_ns = None
+            self._reading_t_ns.clear()
             self.telemetry.count("stamp_resets")
         self._segment = segment
         self._last_t_ns = arrival.t_ns
@@ -309,6 +318,12 @@ class FrameLoop:
                 estimates[kind] = self._held(kind, clock.now_ns(), arrival.t_ns)
                 if kind == self.primary and not fault:
                     fault, message = "estimator_error", self.last_errors["estimator_error"]
+        for kind, e in estimates.items():
+            if e.initialized and not e.dropped and (e.depth_used or e.keypoint_used):
+                self._reading_t_ns[kind] = arrival.t_ns
+            last = self._reading_t_ns.setdefault(kind, arrival.t_ns) if e.initialized else None
+            age_ns = None if last is None else arrival.t_ns - last
+            estimates[kind] = self._judge(kind, e, age_ns, arrival.t_ns)
         t3 = clock.now_ns()
         estimate = estimates[self.primary]
         reason: Reason = fault or self._freshness(estimate, arrival.t_ns)
@@ -322,6 +337,8 @@ class FrameLoop:
             for kind, e in estimates.items():
                 if e.initialized and not e.dropped:
                     self._last_good[kind] = (e, arrival.capture_ns)
+                    if kind == self.primary:
+                        self._good_capture_ns = arrival.capture_ns
         if fault == "estimator_error":
             good = self._last_good.get(self.primary)
             age_ns = t3 - (good[1] if good is not None else arrival.capture_ns)
@@ -378,6 +395,30 @@ class FrameLoop:
         if self.strict or (isinstance(exc, StreamError) and self._measured == 0):
             raise exc
 
+    def _judge(
+        self, kind: str, e: Estimate, age_ns: int | None, t_ns: int, *, held: bool = False
+    ) -> Estimate:
+        """`e` with its status, by the age of its newest reading (`age_ns`, None: no
+        track): `tracking`, `coasting`, or `lost`. A lost track is never a number: the
+        answer is an empty distance, and the estimator is reset so that the person, when
+        back, starts a fresh track (counted `tracks_lost`). A distance that is negative or
+        not finite is lost too, whatever its age. A `held` estimate (no frame came) is at
+        best coasting."""
+        plausible = e.initialized and math.isfinite(e.distance_m) and e.distance_m >= 0.0
+        if age_ns is not None and plausible:
+            if age_ns <= self._max_reading_age_ns and not held:
+                return dataclasses.replace(e, status="tracking")
+            if age_ns <= self._max_coast_ns:
+                return dataclasses.replace(e, status="coasting")
+        if e.initialized:
+            self.estimators[kind].reset()
+            self._last_good.pop(kind, None)
+            self.telemetry.count("tracks_lost")
+            if kind == self.primary:
+                self._last_reading_t_ns = None
+        self._reading_t_ns.pop(kind, None)
+        return Estimate.uninitialized(t_ns, "lost")
+
     def _held(self, kind: str, now_ns: int, t_ns: int) -> Estimate:
         """`kind`'s last good estimate held until `now_ns`, its variance grown."""
         good = self._last_good.get(kind)
@@ -398,10 +439,18 @@ class FrameLoop:
         self.telemetry.count("stale")
         self.last_errors[reason] = message
         t_ns = arrival.t_ns if arrival is not None else (self._last_t_ns or 0)
-        estimates = {kind: self._held(kind, now, t_ns) for kind in self.estimators}
-        good = self._last_good.get(self.primary)
-        if good is not None:
-            age_ns = now - good[1]
+        estimates: dict[str, Estimate] = {}
+        for kind in self.estimators:
+            held = self._held(kind, now, t_ns)
+            good, last = self._last_good.get(kind), self._reading_t_ns.get(kind)
+            age_ns = (
+                None
+                if good is None or last is None or not held.initialized
+                else good[0].t_ns - last + now - good[1]
+            )
+            estimates[kind] = self._judge(kind, held, age_ns, t_ns, held=True)
+        if self._good_capture_ns is not None:
+            age_ns = now - self._good_capture_ns
         else:
             age_ns = now - (arrival.capture_ns if arrival is not None else self._start_ns)
         output = LoopOutput(

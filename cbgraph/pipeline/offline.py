@@ -30,7 +30,7 @@ import numpy as np
 from cbgraph.errors import InputError
 from cbgraph.io.csv_files import float_cell
 from cbgraph.io.json_files import write_json
-from estimators.records import Estimate, Measurement
+from estimators.records import STATUSES, Estimate, Measurement
 from estimators.registry import capabilities
 
 if TYPE_CHECKING:
@@ -466,6 +466,7 @@ def _counts(
             "initialized": sum(1 for e in es if e.initialized),
             "depth_used": sum(1 for e in es if e.depth_used),
             "depth_gated": sum(1 for e in es if e.depth_gated),
+            **{status: sum(1 for e in es if e.status == status) for status in STATUSES},
         }
         for kind, es in estimates.items()
     }

@@ -4,8 +4,10 @@ Topics (all stamped with the frame stamp; the table is in docs/bags.md):
 `/cbgraph/distance` (Range: the online estimate and its variance, NaN until initialised),
 `/cbgraph/distance_smoothed` (Range: the smoother's value, header stamp t - lag),
 `/cbgraph/depth_reading`, `/cbgraph/keypoint_reading` (Range: the readings with their
-variances), `/cbgraph/ground_truth` (Range, variance 0), `/cbgraph/depth_used` (Bool), and
-`/cbgraph/sh_line` (visualization_msgs/ImageMarker LINE_STRIP, shoulder -> hip midpoint, px).
+variances), `/cbgraph/ground_truth` (Range, variance 0), `/cbgraph/depth_used` (Bool),
+`/cbgraph/status` (std_msgs/String: `tracking`, `coasting` or `lost`; a lost frame's
+`/cbgraph/distance` is NaN), and `/cbgraph/sh_line` (visualization_msgs/ImageMarker
+LINE_STRIP, shoulder -> hip midpoint, px).
 
 `sensor_msgs/Range` carries a distance with its variance in one standard message (the
 `variance` field is in ROS 2 Jazzy and later; the bag embeds the definition, so any reader
@@ -30,6 +32,7 @@ TOPICS = {
     "keypoint_reading": "/cbgraph/keypoint_reading",
     "ground_truth": "/cbgraph/ground_truth",
     "depth_used": "/cbgraph/depth_used",
+    "status": "/cbgraph/status",
     "sh_line": "/cbgraph/sh_line",
 }
 RANGE_TYPE = "sensor_msgs/msg/Range"
@@ -166,5 +169,8 @@ class EstimateBagWriter:
         self._write(
             "depth_used", t_ns, self.typestore.types["std_msgs/msg/Bool"](data=estimate.depth_used)
         )
+        if estimate.status:
+            status = self.typestore.types["std_msgs/msg/String"](data=estimate.status)
+            self._write("status", t_ns, status)
         if sh_line_px is not None:
             self._write("sh_line", t_ns, self._sh_marker(t_ns, sh_line_px))

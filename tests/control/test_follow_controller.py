@@ -326,3 +326,19 @@ def test_control_section_loads_from_yaml_with_errors_naming_file_and_key(tmp_pat
         match=rf"^{bad}: control.lost_action: 'land' is not one of 'hold', 'back_off', 'climb'$",
     ):
         load_config(bad)
+
+
+@pytest.mark.parametrize("status", ["coasting", "lost"])
+def test_a_coasting_or_lost_estimate_never_brings_the_drone_closer(status: str) -> None:
+    """The frame loop's verdict overrides a recent reading stamp: far from the set point,
+    a tracking estimate approaches, the same estimate marked coasting or lost holds."""
+
+    def fly(status_now: str) -> object:
+        ctl = FollowController(ControlConfig(), K)
+        ctl.step(0, replace(est(0, 12.0), status="tracking"))
+        return ctl.step(100 * MS, replace(est(100 * MS, 12.0), status=status_now))
+
+    tracking = fly("tracking")
+    assert tracking.reason == "tracking" and tracking.vx_mps > 0  # type: ignore[attr-defined]
+    held = fly(status)
+    assert held.stale and held.reason == "hold" and held.vx_mps == 0.0  # type: ignore[attr-defined]

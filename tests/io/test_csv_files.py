@@ -92,7 +92,7 @@ def test_measurement_round_trip(tmp_path: Path) -> None:
 def test_estimate_rows() -> None:
     buf = io.StringIO()
     writer = EstimateCsvWriter(buf, smoothed=True)
-    writer.write(Estimate.uninitialized(5))
+    writer.write(Estimate.uninitialized(5, "lost"))
     writer.write(
         Estimate(
             t_ns=10,
@@ -101,11 +101,15 @@ def test_estimate_rows() -> None:
             variance_m2=0.01,
             depth_used=True,
             smoothed=SmoothedEstimate(t_ns=7, distance_m=1.9, rate_mps=0.0, variance_m2=0.004),
+            status="coasting",
         )
     )
+    writer.write(Estimate(t_ns=11, distance_m=2.0, rate_mps=0.0, variance_m2=0.01))
     assert buf.getvalue().splitlines() == [
-        "t_ns,distance_m,rate_mps,variance_m2,depth_used,smoothed_t_ns,smoothed_distance_m,smoothed_variance_m2",
-        "5,,,,0,,,",
-        "10,2.0,-0.5,0.01,1,7,1.9,0.004",
+        "t_ns,distance_m,rate_mps,variance_m2,depth_used,status,"
+        "smoothed_t_ns,smoothed_distance_m,smoothed_variance_m2",
+        "5,,,,0,lost,,,",
+        "10,2.0,-0.5,0.01,1,coasting,7,1.9,0.004",
+        "11,2.0,0.0,0.01,0,,,,",  # an estimator called outside the loop: no verdict
     ]
     assert math.isnan(Estimate.uninitialized(5).distance_m)

@@ -3,6 +3,7 @@ diagnostics out, each serialised to CDR and read back."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -12,6 +13,7 @@ from rosbags.typesys import Stores, get_typestore
 from cbgraph.errors import InputError
 from cbgraph.online.ros_convert import (
     ESTIMATE_LAYOUT,
+    STATUS_CODES,
     RosbagsMessages,
     diagnostics_message,
     estimate_message,
@@ -111,7 +113,13 @@ def test_range_message_fresh_and_stale() -> None:
 def test_estimate_message_carries_the_held_value_flagged() -> None:
     msg = roundtrip(estimate_message(F, output(True)), "std_msgs/msg/Float64MultiArray")
     assert msg.layout.dim[0].label == ",".join(ESTIMATE_LAYOUT)
-    assert msg.data.tolist() == pytest.approx([4.25, 0.0049, -0.5, 0.04, 1.0])
+    assert msg.data.tolist()[:5] == pytest.approx([4.25, 0.0049, -0.5, 0.04, 1.0])
+    assert math.isnan(msg.data[5])  # an estimate without the loop's verdict
+    coasting = dataclasses.replace(
+        output(True), estimate=dataclasses.replace(output(True).estimate, status="coasting")
+    )
+    assert estimate_message(F, coasting).data[5] == 1.0
+    assert STATUS_CODES == {"tracking": 0.0, "coasting": 1.0, "lost": 2.0}
 
 
 def test_diagnostics_message() -> None:

@@ -5,6 +5,8 @@ reported, held stale with growing variance, and recovered from."""
 from __future__ import annotations
 
 import dataclasses
+import itertools
+import math
 
 import numpy as np
 import pytest
@@ -127,17 +129,26 @@ def test_three_second_dropout_goes_stale_and_recovers(kit, kind: str) -> None:
     assert len(gap) == expected == 9
     last_fresh = [o for o in outputs if o.frame_t_ns == stamps[60]][0]
     assert not last_fresh.stale
+    # Held (coasting) while the last reading is at most max_coast_s = 2 s old, then lost:
+    # an empty distance, never an invented one, and the estimator reset.
+    coasting = [o for o in gap if o.estimate.status == "coasting"]
+    lost = [o for o in gap if o.estimate.status == "lost"]
+    assert len(coasting) == 6 and len(lost) == 3 and gap[:6] == coasting
     for k, out in enumerate(gap):
         assert out.stale and out.frame_t_ns is None
+        assert out.age_ns == round((2.01 + 0.3 * (k + 1)) * 1e9) - stamps[60]
+        if out in lost:
+            assert math.isnan(out.estimate.distance_m) and not out.estimate.initialized
+            continue
         assert out.estimate.t_ns == last_fresh.estimate.t_ns  # the last good estimate, held
         assert out.estimate.distance_m == last_fresh.estimate.distance_m
-        assert out.age_ns == round((2.01 + 0.3 * (k + 1)) * 1e9) - stamps[60]
         expect = grow_stale(
             last_fresh.estimate, out.age_s, rate_sigma_mps=0.5, accel_sigma_mps2=1.0
         )
         assert out.estimate.variance_m2 == pytest.approx(expect.variance_m2)
-    variances = [o.estimate.variance_m2 for o in gap]
-    assert all(b > a for a, b in zip(variances, variances[1:], strict=False))
+    assert runner.telemetry.counters()["tracks_lost"] == 1
+    variances = [o.estimate.variance_m2 for o in coasting]
+    assert all(b > a for a, b in itertools.pairwise(variances))
     after = [o for o in outputs if o.frame_t_ns is not None and o.frame_t_ns >= round(5e9)]
     assert len(after) == 61
     assert any(not o.stale for o in after[:3])  # fresh again within three frames
@@ -314,7 +325,9 @@ def test_several_estimators_see_the_same_measurements_as_when_run_alone(kit) -> 
     for kind in KINDS:
         alone = create(EstimatorConfig(kind=kind))
         expected = [alone.update(o.measurement) for o in outputs]
-        assert [o.estimates[kind] for o in outputs] == expected
+        # The same estimates; the loop adds its verdict (all tracking on this stream).
+        assert [dataclasses.replace(o.estimates[kind], status="") for o in outputs] == expected
+        assert {o.estimates[kind].status for o in outputs} == {"tracking"}
     assert [o.estimate for o in outputs] == [o.estimates[KINDS[0]] for o in outputs]
 
 
