@@ -49,7 +49,8 @@ from cbgraph.paths import config_path  # noqa: E402
 from cbgraph.pipeline.evaluate import run_estimator  # noqa: E402
 from cbgraph.plots import plot_distance_and_error  # noqa: E402
 from cbgraph.sim import PAPER_FRONTEND, SCENARIOS, simulate  # noqa: E402
-from cbgraph.sim.evaluate import paper_table, raw_series  # noqa: E402
+from cbgraph.sim.evaluate import raw_series  # noqa: E402
+from cbgraph.sinks.tables import TableRow, paper_table  # noqa: E402
 from estimators.config import DepthNoiseConfig, EkfVariant, EstimatorConfig, GateKind  # noqa: E402
 from estimators.noise import depth_sigma_m  # noqa: E402
 from estimators.registry import capabilities, known_kinds  # noqa: E402
@@ -345,7 +346,7 @@ def report(
             + [smoother_label(HEADLINE_LAG_S, o, "default") for o in ("online", "smoothed")]
             + others
         )
-        lines.append(paper_table([(label, stats(s, label)) for label in show]))
+        lines.append(paper_table([TableRow.of(label, stats(s, label)) for label in show]))
         if s in PAPER_RESULTS_CM:
             ref = PAPER_RESULTS_CM[s]
             lines += [

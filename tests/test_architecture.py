@@ -14,8 +14,16 @@ REPO = Path(__file__).resolve().parents[1]
 # Lowest first. A package may import from any lower layer and from itself.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("estimators",),
-    ("cbgraph", "cbgraph.errors", "cbgraph.camera", "cbgraph.clock", "cbgraph.paths"),
-    ("cbgraph.sources", "cbgraph.sinks", "cbgraph.io", "cbgraph.metrics", "cbgraph.plots"),
+    (
+        "cbgraph",
+        "cbgraph.errors",
+        "cbgraph.camera",
+        "cbgraph.clock",
+        "cbgraph.paths",
+        "cbgraph.metrics",
+    ),
+    ("cbgraph.io",),
+    ("cbgraph.sources", "cbgraph.sinks", "cbgraph.plots"),
     ("cbgraph.frontend", "cbgraph.control"),
     ("cbgraph.sim",),
     ("cbgraph.sample",),
@@ -100,8 +108,8 @@ def test_the_rule_finds_an_upward_and_a_sideways_import(tmp_path: Path) -> None:
         path.write_text(text, encoding="utf-8")
         modules[name] = path
     assert violations(modules) == [
-        "cbgraph.sources.bag imports cbgraph.frontend.measurement (layer 3)",
-        "cbgraph.frontend.runner imports cbgraph.control.follow (layer 3)",
+        "cbgraph.sources.bag imports cbgraph.frontend.measurement (layer 4)",
+        "cbgraph.frontend.runner imports cbgraph.control.follow (layer 4)",
         "cbgraph.pipeline.offline imports the entry point cbgraph.cli.main",
     ]
 

@@ -84,8 +84,9 @@ def run_sim(args: argparse.Namespace) -> int:
     from cbgraph.pipeline.evaluate import run_estimators
     from cbgraph.plots import plot_distance_and_error
     from cbgraph.sim import PAPER_FRONTEND, simulate
-    from cbgraph.sim.evaluate import paper_table, raw_series
+    from cbgraph.sim.evaluate import raw_series
     from cbgraph.sim.truth import write_truth_csv
+    from cbgraph.sinks.tables import TableRow, paper_table
     from estimators.registry import capabilities
 
     default = load_config(config_path("default"))
@@ -138,7 +139,7 @@ def run_sim(args: argparse.Namespace) -> int:
         f"{sim.trajectory.t_s[-1]:.1f} s, {truth.min():.1f}-{truth.max():.1f} m, "
         f"person S-H length {sim.person.sh_length_m:.3f} m"
     )
-    print(paper_table(rows, markdown=False))
+    print(paper_table([TableRow.of(label, s) for label, s in rows], markdown=False))
     print(f"smoother / paper EKF RMSE: {ratio:.2f}")
     print(
         f"wrote {plot}, {out / 'measurements.csv'}, {out / 'truth.csv'}, "

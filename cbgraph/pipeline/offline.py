@@ -30,6 +30,7 @@ import numpy as np
 from cbgraph.errors import InputError
 from cbgraph.io.csv_files import float_cell
 from cbgraph.io.json_files import write_json
+from cbgraph.sinks.tables import TableRow, paper_table, write_table_csv
 from estimators.records import STATUSES, Estimate, Measurement
 from estimators.registry import capabilities
 
@@ -37,7 +38,7 @@ if TYPE_CHECKING:
     from cbgraph.pipeline.loop import FrontEnd
     from cbgraph.pipeline.records import LoopOutput
 
-__all__ = ["RunOutputs", "RunResult", "TableRow", "run_offline"]
+__all__ = ["RunOutputs", "RunResult", "run_offline"]
 
 
 @dataclass(frozen=True)
@@ -78,18 +79,6 @@ class RunOutputs:
         return self.directory / "plot.png"
 
 
-@dataclass(frozen=True)
-class TableRow:
-    """One row of the paper's table: errors (estimate - truth) in cm over `n` of `frames`."""
-
-    name: str
-    abs_mean_cm: float
-    rmse_cm: float
-    std_cm: float
-    n: int
-    frames: int
-
-
 @dataclass
 class RunResult:
     """What a run did: counts, warnings, the table (empty without ground truth), outputs."""
@@ -114,21 +103,7 @@ class RunResult:
         }
 
     def table_markdown(self) -> str:
-        return format_table(self.table)
-
-
-def format_table(rows: Sequence[TableRow]) -> str:
-    """The paper's table as Markdown: |mean error|, RMSE, sigma in cm, and coverage."""
-    lines = [
-        "| C-B distance | abs mean error [cm] | RMSE [cm] | sigma [cm] | frames |",
-        "|---|---:|---:|---:|---:|",
-    ]
-    for r in rows:
-        lines.append(
-            f"| {r.name} | {r.abs_mean_cm:.2f} | {r.rmse_cm:.2f} | {r.std_cm:.2f} "
-            f"| {r.n}/{r.frames} |"
-        )
-    return "\n".join(lines)
+        return paper_table(self.table)
 
 
 _FRAME_COLUMNS = (
@@ -483,9 +458,7 @@ def _table(
     n = len(records)
 
     def row(name: str, values: Any) -> TableRow:
-        s = error_stats(values, truth)
-        a, r, d = s.cm()
-        return TableRow(name, a, r, d, s.n, n)
+        return TableRow.of(name, error_stats(values, truth))
 
     kp = np.array([m.keypoint_m if m.has_keypoint else math.nan for _, _, m in records])
     dp = np.array([m.depth_m if m.has_depth else math.nan for _, _, m in records])
@@ -500,21 +473,8 @@ def _table(
 
 
 def _write_table(outputs: RunOutputs, rows: list[TableRow]) -> None:
-    outputs.table_md.write_text(format_table(rows) + "\n", encoding="utf-8")
-    with open(outputs.table_csv, "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh, lineterminator="\n")
-        w.writerow(["name", "abs_mean_cm", "rmse_cm", "std_cm", "n", "frames"])
-        for r in rows:
-            w.writerow(
-                [
-                    r.name,
-                    float_cell(r.abs_mean_cm),
-                    float_cell(r.rmse_cm),
-                    float_cell(r.std_cm),
-                    r.n,
-                    r.frames,
-                ]
-            )
+    outputs.table_md.write_text(paper_table(rows) + "\n", encoding="utf-8")
+    write_table_csv(outputs.table_csv, rows)
 
 
 def _plot(

@@ -38,6 +38,7 @@ from cbgraph.camera import CameraIntrinsics
 from cbgraph.control import ControlConfig, VelocityCommand
 from cbgraph.frontend.config import FrontendConfig
 from cbgraph.frontend.shline import ShLineMissing, sh_line_from_keypoints
+from cbgraph.io.csv_files import float_cell
 from cbgraph.sim.body import keypoints_camera_m, torso_half_width_m
 from cbgraph.sim.config import SimConfig
 from cbgraph.sim.depth import render_depth
@@ -366,22 +367,18 @@ class FollowRun:
             writer.writerow([*columns, *(f"cmd_{c}" for c in cmd_cols)])
             for i, cmd in enumerate(self.commands):
                 row: list[object] = [int(self.t_ns[i])]
-                row += [_fmt(float(columns[name][i])) for name in list(columns)[1:]]
+                row += [float_cell(float(columns[name][i])) for name in list(columns)[1:]]
                 row += [
-                    _fmt(cmd.vx_mps),
-                    _fmt(cmd.vy_mps),
-                    _fmt(cmd.vz_mps),
-                    _fmt(cmd.yaw_rate_rps),
+                    float_cell(cmd.vx_mps),
+                    float_cell(cmd.vy_mps),
+                    float_cell(cmd.vz_mps),
+                    float_cell(cmd.yaw_rate_rps),
                     cmd.reason,
                     int(cmd.stale),
                     int(cmd.uncertain),
                 ]
                 writer.writerow(row)
         return out
-
-
-def _fmt(value: float) -> str:
-    return "" if math.isnan(value) else f"{value + 0.0:.6g}"  # + 0.0: no "-0"
 
 
 @dataclass(frozen=True)
