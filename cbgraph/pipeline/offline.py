@@ -275,7 +275,6 @@ def run_offline(
     from cbgraph.pipeline.loop import FrameLoop
     from cbgraph.sources.bag import BagSource
     from cbgraph.sources.feed import LockstepFeed
-    from cbgraph.sources.ground_truth import ground_truth_from_bag, ground_truth_from_csv
     from estimators.registry import create
 
     started = time.monotonic()
@@ -294,16 +293,7 @@ def run_offline(
     ground_truth = None
     estimators: dict[str, Any] = {}
     try:
-        if gt_cfg.csv is not None:
-            ground_truth = ground_truth_from_csv(gt_cfg.csv, gt_cfg.max_gap_s)
-        else:
-            ground_truth = ground_truth_from_bag(
-                source.reader,
-                gt_cfg.camera_pose_topic,
-                gt_cfg.body_pose_topic,
-                gt_cfg.max_gap_s,
-                source.path,
-            )
+        ground_truth = source.ground_truth(gt_cfg)
         own = estimator_configs or {}
         estimators = {k: create(own.get(k, config.estimator), k) for k in kinds}
         writers = _Outputs(

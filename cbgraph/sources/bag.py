@@ -30,9 +30,10 @@ from numpy.typing import NDArray
 from cbgraph.camera import CameraIntrinsics
 from cbgraph.errors import InputError
 from cbgraph.sources.camera_info import intrinsics_from_camera_info, stamp_ns
-from cbgraph.sources.config import SourceConfig
+from cbgraph.sources.config import GroundTruthConfig, SourceConfig
 from cbgraph.sources.ego import TWIST_TYPES, EgoVelocity
 from cbgraph.sources.errors import BagError, SizeMismatchError, TopicError
+from cbgraph.sources.ground_truth import GroundTruth, ground_truth_from_bag, ground_truth_from_csv
 from cbgraph.sources.images import decode_color, decode_depth_m
 from cbgraph.sources.registration import (
     Registration,
@@ -311,10 +312,18 @@ class BagSource:
             self.close()
             raise
 
-    @property
-    def reader(self) -> Any:
-        """The open rosbags AnyReader (ground truth reads its pose topics through it)."""
-        return self._reader
+    def ground_truth(self, config: GroundTruthConfig) -> GroundTruth | None:
+        """The recording's ground truth: `config.csv` when set, else its two pose topics
+        (None when the bag has neither; one without the other is an error naming it)."""
+        if config.csv is not None:
+            return ground_truth_from_csv(config.csv, config.max_gap_s)
+        return ground_truth_from_bag(
+            self._reader,
+            config.camera_pose_topic,
+            config.body_pose_topic,
+            config.max_gap_s,
+            self.path,
+        )
 
     @property
     def topics(self) -> dict[str, str]:

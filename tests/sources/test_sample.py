@@ -14,7 +14,7 @@ import pytest
 from cbgraph.sample.make import make_sample, sample_path, sample_run
 from cbgraph.sample.person import BUS_PERSON
 from cbgraph.sources.bag import BagSource
-from cbgraph.sources.ground_truth import ground_truth_from_bag
+from cbgraph.sources.config import GroundTruthConfig
 
 os.environ.setdefault("YOLO_OFFLINE", "1")
 
@@ -88,12 +88,12 @@ def test_depth_along_the_line_and_ground_truth(sample: Path) -> None:
         for row in csv.DictReader(fh):
             truth[int(row["t_ns"])] = float(row["distance_m"])
     with BagSource(sample_path(sample)) as source:
-        gt = ground_truth_from_bag(
-            source.reader,
-            "/vrpn_client_node/camera/pose",
-            "/vrpn_client_node/body/pose",
-            0.1,
-            source.path,
+        gt = source.ground_truth(
+            GroundTruthConfig(
+                camera_pose_topic="/vrpn_client_node/camera/pose",
+                body_pose_topic="/vrpn_client_node/body/pose",
+                max_gap_s=0.1,
+            )
         )
         assert gt is not None
         for k, frame in enumerate(source):
