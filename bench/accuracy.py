@@ -46,12 +46,18 @@ from cbgraph.metrics import (  # noqa: E402
     smoothed_series,
 )
 from cbgraph.paths import config_path  # noqa: E402
-from cbgraph.pipeline.evaluate import run_estimator  # noqa: E402
+from cbgraph.pipeline.evaluate import run_estimator, run_estimators  # noqa: E402
 from cbgraph.plots import plot_distance_and_error  # noqa: E402
 from cbgraph.sim import PAPER_FRONTEND, SCENARIOS, simulate  # noqa: E402
 from cbgraph.sim.evaluate import raw_series  # noqa: E402
 from cbgraph.sinks.tables import TableRow, paper_table  # noqa: E402
-from estimators.config import DepthNoiseConfig, EkfVariant, EstimatorConfig, GateKind  # noqa: E402
+from estimators.config import (  # noqa: E402
+    DepthNoiseConfig,
+    EkfVariant,
+    EstimatorConfig,
+    GateKind,
+    OnGatedDepth,
+)
 from estimators.noise import depth_sigma_m  # noqa: E402
 from estimators.registry import capabilities, known_kinds  # noqa: E402
 
@@ -76,6 +82,11 @@ PAPER_RESULTS_CM = {
 LAGS_S = (0.5, 1.0, 2.0)
 GATES: tuple[str, ...] = get_args(GateKind)
 VARIANTS: tuple[str, ...] = get_args(EkfVariant)
+ON_GATED: tuple[str, ...] = get_args(OnGatedDepth)
+# The baseline rule (docs/paper-mapping.md, "Which EKF the tables call paper EKF"): chosen on
+# the paper's three indoor scenarios with seeds that no other table uses.
+SELECTION_SEEDS: tuple[int, ...] = (100, 101, 102, 103, 104)
+SELECTION_SCENARIOS: tuple[str, ...] = ("discrete", "continuous", "lateral")
 PAPER_EKF = "paper EKF (paper.yaml)"
 HEADLINE_LAG_S = 1.0
 # A depth reading is "bad" (a rejection was right) when it is off the truth by more than
@@ -111,6 +122,11 @@ def methods(paper: EstimatorConfig, default: EstimatorConfig) -> list[Method]:
                 paper, ekf=replace(paper.ekf, variant=variant), gate=replace(paper.gate, kind=gate)
             )
             out.append(Method(f"ekf {variant} / {gate} gate", cfg))
+            if gate != "none" and variant in ("constant_velocity", "keypoint_drives_prediction"):
+                # Algorithm 2's "use only keypoint-based S-H" for a flagged reading (the other
+                # two variants use the keypoint there anyway).
+                kp = replace(cfg, ekf=replace(cfg.ekf, on_gated_depth="keypoint"))
+                out.append(Method(f"ekf {variant} / {gate} gate / keypoint when flagged", kp))
     for lag in LAGS_S:
         cfg = replace(default, smoother=replace(default.smoother, lag_s=lag))
         out.append(Method(f"smoother {lag:g} s", cfg, outputs=("online", "smoothed")))
@@ -166,6 +182,82 @@ class Pool:
 
     def cat(self, name: str) -> NDArray[np.float64]:
         return np.concatenate(getattr(self, name))
+
+
+def baseline_candidates(paper: EstimatorConfig) -> dict[str, EstimatorConfig]:
+    """Every reading of the paper's EKF that the rule considers: variant x on_gated_depth,
+    Algorithm 2's gate, everything else as paper.yaml."""
+    out = {}
+    for variant in VARIANTS:
+        for on_gated in ON_GATED:
+            out[f"{variant} / {on_gated}"] = replace(
+                paper,
+                ekf=replace(paper.ekf, variant=variant, on_gated_depth=on_gated),
+                gate=replace(paper.gate, kind="paper"),
+            )
+    return out
+
+
+def select_baseline(max_duration_s: float | None) -> tuple[str, dict[str, list[float]], bool]:
+    """The rule of docs/paper-mapping.md on the selection seeds: (the chosen candidate,
+    each candidate's pooled online RMSE per selection scenario in m, whether paper.yaml is
+    the chosen one)."""
+    cfg = load_config(config_path("default"))
+    paper = load_config(config_path("paper")).estimator
+    candidates = baseline_candidates(paper)
+    rmse: dict[str, list[float]] = {label: [] for label in candidates}
+    for scenario in SELECTION_SCENARIOS:
+        est: dict[str, list[NDArray[np.float64]]] = defaultdict(list)
+        truth: list[NDArray[np.float64]] = []
+        for seed in SELECTION_SEEDS:
+            run = simulate(scenario, seed, cfg.sim, max_duration_s=max_duration_s)
+            results = run_estimators(candidates, run.measurements(PAPER_FRONTEND))
+            for label, (estimates, _) in results.items():
+                est[label].append(online_series(estimates).distance_m)
+            truth.append(run.truth_m)
+        for label in candidates:
+            rmse[label].append(
+                error_stats(np.concatenate(est[label]), np.concatenate(truth)).rmse_m
+            )
+    # min() keeps the first of equal values: the order of EkfVariant, then skip first.
+    chosen = min(candidates, key=lambda label: float(np.mean(rmse[label])))
+    c = candidates[chosen]
+    shipped = (paper.ekf.variant, paper.ekf.on_gated_depth, paper.gate.kind) == (
+        c.ekf.variant,
+        c.ekf.on_gated_depth,
+        "paper",
+    )
+    return chosen, rmse, shipped
+
+
+def selection_section(chosen: str, rmse: dict[str, list[float]], shipped: bool) -> list[str]:
+    lines = [
+        "## The baseline: which reading of the paper's EKF is \"paper EKF\"",
+        "",
+        "Chosen by the rule of docs/paper-mapping.md (written before these numbers): every",
+        "`ekf.variant` x `ekf.on_gated_depth` with Algorithm 2's gate and paper.yaml's",
+        "constants, on the paper's three indoor scenarios with the selection seeds "
+        f"{', '.join(map(str, SELECTION_SEEDS))}",
+        "(used by no other table); the lowest mean online RMSE wins. RMSE [cm]:",
+        "",
+    ]
+    rows = []
+    for label, values in rmse.items():
+        mark = " **(chosen)**" if label == chosen else ""
+        rows.append(
+            [label + mark, *(f2(100 * v) for v in values), f2(100 * float(np.mean(values)))]
+        )
+    lines.append(table(["candidate", *SELECTION_SCENARIOS, "mean"], rows))
+    lines.append("")
+    if shipped:
+        lines.append(f"data/configs/paper.yaml is the chosen candidate (`{chosen}`).")
+    else:
+        lines.append(
+            f"**WARNING: data/configs/paper.yaml is not the chosen candidate (`{chosen}`); "
+            "the tables' paper EKF is not the rule's baseline. Update paper.yaml.**"
+        )
+    lines.append("")
+    return lines
 
 
 def run_all(
@@ -251,6 +343,7 @@ def report(
     seeds: list[int],
     argv: list[str],
     elapsed_s: float,
+    selection: list[str] | None = None,
 ) -> str:
     labels = list(dict.fromkeys(label for (_, label) in pools))
     # Other registered estimators (`methods`: "<kind> (default.yaml)").
@@ -278,6 +371,7 @@ def report(
         "*smoothed* is the smoother's estimate of frame k - lag, available lag seconds later.",
         "See docs/simulation.md for the models.",
         "",
+        *(selection or []),
         "## Headline: RMSE [cm]",
         "",
     ]
@@ -571,8 +665,13 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unknown scenario {unknown[0]!r}; known scenarios: {', '.join(SCENARIOS)}")
     if not seeds:
         parser.error("--seeds must be at least 1")
+    if set(seeds) & set(SELECTION_SEEDS):
+        parser.error(f"seeds {SELECTION_SEEDS} are kept for choosing the baseline")
     args.output.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
+    chosen, selection_rmse, shipped = select_baseline(20.0 if args.quick else None)
+    if not shipped:
+        print(f"WARNING: paper.yaml is not the rule's baseline ({chosen})", file=sys.stderr)
     pools, counts = run_all(scenarios, seeds, 20.0 if args.quick else None, args.output)
     text = report(
         pools,
@@ -581,6 +680,7 @@ def main(argv: list[str] | None = None) -> int:
         seeds,
         ["python", "bench/accuracy.py", *(sys.argv[1:] if argv is None else argv)],
         time.perf_counter() - start,
+        selection_section(chosen, selection_rmse, shipped),
     )
     name = "accuracy-quick.md" if args.quick else "accuracy.md"
     (args.output / name).write_text(text, encoding="utf-8")

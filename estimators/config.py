@@ -24,6 +24,7 @@ __all__ = [
 ]
 
 GateKind = Literal["paper", "chi2", "none"]
+OnGatedDepth = Literal["skip", "keypoint"]
 EkfVariant = Literal[
     "constant_velocity",
     "keypoint_replaces_prediction",
@@ -163,6 +164,10 @@ class EkfConfig:
     max_gap_s: beyond the paper: the first reading after more than this long without one
         starts a fresh track (scale included) instead of correcting a prediction coasted
         through the gap, as the smoother's `max_gap_s` does; None (the paper): never.
+    on_gated_depth: what a depth reading the gate flags leaves: `skip` (no correction,
+        Algorithm 3 as printed) or `keypoint` (Algorithm 2's "use only keypoint-based S-H":
+        the frame's keypoint distance corrects the prediction instead, with its noise
+        model's variance; only where the variant has not used the keypoint already).
     """
 
     variant: EkfVariant = "keypoint_replaces_prediction"
@@ -172,6 +177,7 @@ class EkfConfig:
     initial_variance_m2: float = bounded(1.0, gt=0, le=1e6)
     initial_rate_variance_m2ps2: float = bounded(1.0, gt=0, le=1e6)
     max_gap_s: float | None = bounded(None, gt=0, le=3600)
+    on_gated_depth: OnGatedDepth = "skip"
 
 
 @dataclass(frozen=True)

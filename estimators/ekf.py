@@ -302,7 +302,17 @@ class PaperEkf:
                 depth_gated = True
                 self.stats.depth_gated += 1
 
-        if self._variant == "keypoint_measurement" and r.keypoint_m is not None:
+        # Algorithm 2's "use only keypoint-based S-H" for a flagged reading (selectable);
+        # keypoint_measurement applies the keypoint below in any case.
+        keypoint_instead = (
+            depth_gated
+            and not keypoint_used
+            and self.config.ekf.on_gated_depth == "keypoint"
+            and self._variant != "keypoint_measurement"
+        )
+        if (
+            self._variant == "keypoint_measurement" or keypoint_instead
+        ) and r.keypoint_m is not None:
             assert r.keypoint_sigma_m is not None
             corrected = _correct(s, r.keypoint_m, _square(r.keypoint_sigma_m))
             if corrected is None:

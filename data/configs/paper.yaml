@@ -21,11 +21,13 @@ estimator:
     relative: 0.06
     floor_m: 0.05
   ekf:
-    # Algorithm 3 as printed (the keypoint only initialises). Of the four readings of the
-    # keypoint's role, this one reproduces the paper's claims in bench/results/accuracy.md
-    # (fused beats keypoint and depth alone on RMSE in the discrete and lateral scenarios)
-    # and is the strongest EKF there; the others stay selectable (docs/paper-mapping.md).
+    # The baseline rule of docs/paper-mapping.md (lowest mean online RMSE over the paper's
+    # indoor scenarios on the selection seeds 100-104, among every variant x on_gated_depth
+    # with Algorithm 2's gate) chooses Algorithm 3 as printed: the keypoint only
+    # initialises, a flagged depth is skipped. bench/accuracy.py reruns the rule and warns
+    # when this file is no longer its choice; every other reading stays selectable.
     variant: constant_velocity
+    on_gated_depth: skip
     q_p_m2: 0.02
     q_v_m2ps2: 0.8
     q_per_second: false
@@ -50,6 +52,9 @@ frontend:
     kind: paper
     sigma: none
     paper:
+      # Eq. 1's pixels are the authors' 1280x720 D435i colour image (fx about 919 px): S-H
+      # lengths are rescaled by 919 / fx, so eq. 1 answers at 640x480 and 848x480 too.
+      reference_fx_px: 919.0
       low: {a: -48.03, b: 179.4, c: 401.0}
       high: {a: -240.2, b: 47.3, c: 1457.0}
       split_px: 200.0

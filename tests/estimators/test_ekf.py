@@ -321,6 +321,29 @@ def test_chi2_gate_sees_the_predicted_innovation(threshold: float, gated: bool) 
     assert ekf.stats.depth_gated == int(gated)
 
 
+@pytest.mark.parametrize("on_gated", ["skip", "keypoint"])
+def test_a_flagged_depth_is_replaced_by_the_keypoint_when_asked(on_gated: str) -> None:
+    """Algorithm 2's "use only keypoint-based S-H" (`on_gated_depth: keypoint`) against
+    Algorithm 3 as printed (`skip`), on the chi-square case above (y^2 / S = 15.27 > 15.2)."""
+    ekf = make_ekf(gate=GateConfig(kind="chi2", chi2_threshold=15.2), on_gated_depth=on_gated)  # type: ignore[arg-type]
+    ekf.update(Measurement(t_ns=0, depth_m=5.0))
+    est = ekf.update(Measurement(t_ns=100 * MS, depth_m=9.0, keypoint_m=5.5))
+    assert est.depth_gated and not est.depth_used
+    if on_gated == "skip":
+        # Prediction only: p = 5, P_pp = 1.03; the keypoint is not used.
+        assert (est.distance_m, est.keypoint_used) == (5.0, False)
+        assert est.variance_m2 == pytest.approx(1.03, rel=1e-12)
+        return
+    # The keypoint corrects instead, with R = 0.2^2 = 0.04: S = 1.03 + 0.04 = 1.07,
+    # p = 5 + 1.03 / 1.07 * 0.5, P_pp = 1.03 * 0.04 / 1.07.
+    assert est.keypoint_used
+    assert est.distance_m == pytest.approx(5.0 + 0.5 * 1.03 / 1.07, rel=1e-12)
+    assert est.variance_m2 == pytest.approx(1.03 * 0.04 / 1.07, rel=1e-12)
+    # A frame whose depth is accepted does not use the keypoint (the variant's own rule).
+    ok = ekf.update(Measurement(t_ns=200 * MS, depth_m=est.distance_m, keypoint_m=9.9))
+    assert ok.depth_used and not ok.keypoint_used
+
+
 def test_paper_gate_in_the_filter() -> None:
     ekf = make_ekf(gate=GateConfig(kind="paper"))
     depths = [5.0, 5.1, 5.2, 6.5, 5.4]

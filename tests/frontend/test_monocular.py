@@ -162,3 +162,26 @@ def test_shipped_configs_select_the_models(tmp_path) -> None:  # type: ignore[no
     bad.write_text("frontend:\n  pose:\n    imgsz: 100\n")
     with pytest.raises(ConfigError, match=r"bad.yaml: frontend.pose: imgsz must be a positive multiple of 32, got 100"):
         load_config(bad)
+
+
+@pytest.mark.parametrize(("width", "fx"), [(640, 612.0), (848, 612.0 * 848 / 640), (1280, 919.0)])
+def test_paper_yaml_eq1_answers_at_every_d435i_resolution(width: int, fx: float) -> None:
+    """paper.yaml's eq. 1 is scaled to the camera by its focal length (reference 919 px,
+    docs/paper-mapping.md): a 0.50 m S-H line at 1.5 to 2.4 m has a distance at 640x480,
+    848x480 and 1280x720 alike, the same at each, within 0.5 m of the truth; at 4 m it is
+    past eq. 1's domain (179.4 px at 919 px) at every resolution, and says so."""
+    from cbgraph.config import load_config
+    from cbgraph.paths import config_path
+
+    paper = load_config(config_path("paper")).frontend.monocular
+    assert paper.kind == "paper" and paper.paper.reference_fx_px == 919.0
+    model = PaperModel(paper.paper)
+    for distance_m in (1.5, 2.0, 2.4):
+        sh_px = fx * 0.50 / distance_m
+        got = model.estimate(sh_px, fx)
+        assert got.distance_m is not None, (width, distance_m, got.reason)
+        same = model.estimate(919.0 * 0.50 / distance_m, 919.0).distance_m
+        assert got.distance_m == pytest.approx(same, rel=1e-12)
+        assert abs(got.distance_m - distance_m) < 0.5
+    far = model.estimate(fx * 0.50 / 4.0, fx)
+    assert far.distance_m is None and "out of the paper model's range" in str(far.reason)
