@@ -6,11 +6,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Protocol
 
-from cbgraph.sources.config import RealSenseConfig
+from cbgraph.frontend.config import FrontendConfig
+from cbgraph.sources.config import RealSenseConfig, SourceConfig
 from estimators.bounds import bounded
+from estimators.config import EstimatorConfig
 
-__all__ = ["OnlineConfig", "Ros2Config"]
+__all__ = ["FrontEndSections", "OnlineConfig", "Ros2Config", "RunSections"]
 
 
 def _positive(obj: object, names: tuple[str, ...]) -> None:
@@ -102,3 +105,25 @@ class OnlineConfig:
             )
         if self.stale_rate_sigma_mps < 0 or self.stale_accel_sigma_mps2 < 0:
             raise ValueError("stale_rate_sigma_mps and stale_accel_sigma_mps2 must be >= 0")
+
+
+class FrontEndSections(Protocol):
+    """The sections a camera front end reads (`cbgraph.config.Config` has them): the
+    network and S-H line (`frontend`), the depth noise model (`estimator.depth_noise`)."""
+
+    @property
+    def frontend(self) -> FrontendConfig: ...
+
+    @property
+    def estimator(self) -> EstimatorConfig: ...
+
+
+class RunSections(FrontEndSections, Protocol):
+    """The sections a run over a recording reads: the front end's, the recording's topics
+    and ground truth (`source`), the frame loop's rules (`online`)."""
+
+    @property
+    def source(self) -> SourceConfig: ...
+
+    @property
+    def online(self) -> OnlineConfig: ...

@@ -11,11 +11,18 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from cbgraph.frontend.errors import NetworkError
 from cbgraph.pipeline.loop import FrontEnd, MeasurementFrontEnd
 from estimators.records import Measurement
+
+if TYPE_CHECKING:
+    from cbgraph.camera import CameraIntrinsics
+    from cbgraph.frontend.config import FrontendConfig
+    from cbgraph.frontend.measurement import FrameReport, FrontendCounters
+    from cbgraph.frontend.runner import VisionFrontend
+    from cbgraph.pipeline.config import FrontEndSections
 
 __all__ = ["CameraFrontEnd", "SimFrameFrontEnd", "build_front_end"]
 
@@ -32,16 +39,18 @@ class CameraFrontEnd:
             Otherwise it loads on the first frame (which is then slow).
     """
 
-    def __init__(self, config: Any, intrinsics: Any = None) -> None:
+    def __init__(
+        self, config: FrontEndSections, intrinsics: CameraIntrinsics | None = None
+    ) -> None:
         self.config = config
         self.last_network_ns = 0
-        self.last_report: Any = None
-        self.vision: Any = None
+        self.last_report: FrameReport | None = None
+        self.vision: VisionFrontend | None = None
         self.network_failures = 0
         if intrinsics is not None:
             self._build(intrinsics)
 
-    def _build(self, intrinsics: Any) -> Any:
+    def _build(self, intrinsics: CameraIntrinsics) -> VisionFrontend:
         from cbgraph.frontend.measurement import MeasurementBuilder
         from cbgraph.frontend.runner import VisionFrontend
 
@@ -62,7 +71,7 @@ class CameraFrontEnd:
         return self.vision
 
     @property
-    def counters(self) -> Any:
+    def counters(self) -> FrontendCounters | None:
         return None if self.vision is None else self.vision.builder.counters
 
     @property
@@ -91,8 +100,8 @@ class SimFrameFrontEnd:
 
     last_network_ns = 0
 
-    def __init__(self, frontend: Any) -> None:
-        self.frontend_config = frontend  # a `FrontendConfig`
+    def __init__(self, frontend: FrontendConfig) -> None:
+        self.frontend_config = frontend
 
     def measure(self, frame: Any, t_ns: int) -> Measurement:
         from dataclasses import replace
@@ -103,7 +112,7 @@ class SimFrameFrontEnd:
         return m if m.t_ns == t_ns else replace(m, t_ns=t_ns)
 
 
-def build_front_end(config: Any, kind: str = "camera") -> FrontEnd:
+def build_front_end(config: FrontEndSections, kind: str = "camera") -> FrontEnd:
     """The front end for a source kind: `camera` (real images), `sim_frames`, `measurements`."""
     if kind == "camera":
         return CameraFrontEnd(config)

@@ -35,8 +35,11 @@ from estimators.records import STATUSES, Estimate, Measurement
 from estimators.registry import capabilities
 
 if TYPE_CHECKING:
+    from cbgraph.pipeline.config import RunSections
     from cbgraph.pipeline.loop import FrontEnd
     from cbgraph.pipeline.records import LoopOutput
+    from estimators.base import Estimator
+    from estimators.config import EstimatorConfig
 
 __all__ = ["RunOutputs", "RunResult", "run_offline"]
 
@@ -232,7 +235,7 @@ def _prepare_directory(directory: Path, kinds: Sequence[str]) -> RunOutputs:
 
 
 def run_offline(
-    config: Any,
+    config: RunSections,
     input_path: Path | str,
     output_dir: Path | str,
     *,
@@ -242,14 +245,14 @@ def run_offline(
     progress: bool = True,
     bag_storage: str = "mcap",
     front_end: FrontEnd | None = None,
-    estimator_configs: Mapping[str, Any] | None = None,
+    estimator_configs: Mapping[str, EstimatorConfig] | None = None,
     strict: bool = False,
 ) -> RunResult:
     """Run the bag `input_path` through the frame loop (lockstep: every frame, in order),
     writing into `output_dir`.
 
     Args:
-        config: a `cbgraph.config.Config`.
+        config: a `cbgraph.config.Config` (the sections of `RunSections`).
         kinds: estimators to run (default: `config.estimator.kind`); all see the same
             measurements.
         ground_truth_csv: a `t_ns,distance_m` file (else `config.source.ground_truth`).
@@ -291,7 +294,7 @@ def run_offline(
     loop: FrameLoop | None = None
     front = front_end if front_end is not None else CameraFrontEnd(config)
     ground_truth = None
-    estimators: dict[str, Any] = {}
+    estimators: dict[str, Estimator] = {}
     try:
         ground_truth = source.ground_truth(gt_cfg)
         own = estimator_configs or {}
