@@ -61,24 +61,8 @@ from estimators.config import (  # noqa: E402
 from estimators.noise import depth_sigma_m  # noqa: E402
 from estimators.registry import capabilities, known_kinds  # noqa: E402
 
-# The paper's Tables I-III (cm): |mean error|, RMSE, std for keypoint / depth / fused.
-PAPER_RESULTS_CM = {
-    "discrete": {
-        "keypoint": (10.45, 20.24, 17.34),
-        "depth": (13.01, 34.35, 31.79),
-        "fused": (0.83, 17.16, 17.14),
-    },
-    "continuous": {
-        "keypoint": (9.68, 20.41, 17.97),
-        "depth": (8.55, 26.80, 25.40),
-        "fused": (6.02, 21.48, 20.61),
-    },
-    "lateral": {
-        "keypoint": (4.09, 22.90, 22.53),
-        "depth": (7.22, 30.80, 29.94),
-        "fused": (0.61, 20.07, 20.06),
-    },
-}
+from bench.paper_tables import PAPER_RESULTS_CM  # noqa: E402
+
 LAGS_S = (0.5, 1.0, 2.0)
 GATES: tuple[str, ...] = get_args(GateKind)
 VARIANTS: tuple[str, ...] = get_args(EkfVariant)
