@@ -29,6 +29,7 @@ __all__ = [
     "credible",
     "credible_smoothed",
     "dropped_estimate",
+    "forget_track",
 ]
 
 # Readings beyond this are arithmetic accidents, not camera or model outputs (no depth camera
@@ -345,6 +346,16 @@ class MeasurementGuard:
 
 def _plausible_reading(value_m: float | None) -> bool:
     return value_m is not None and MIN_READING_M <= value_m <= MAX_READING_M
+
+
+def forget_track(estimator: Estimator) -> None:
+    """A person lost: the estimator's own `forget_track` where it has one (the track goes;
+    the stamps and the history of readings that judge the next ones stay), else `reset`."""
+    method = getattr(estimator, "forget_track", None)
+    if callable(method):
+        method()
+    else:
+        estimator.reset()
 
 
 def credible(estimate: Estimate) -> bool:

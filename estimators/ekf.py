@@ -183,6 +183,12 @@ class PaperEkf:
         self._guard.reset()
         self._forget()
 
+    def forget_track(self) -> None:
+        """A person lost (the frame loop's `lost`): forget the track, as a restart after
+        `ekf.max_gap_s` does; keep the stamps and the history of depth readings that judges
+        the next keypoint (`keypoint_check`)."""
+        self._forget_track()
+
     def _forget(self) -> None:
         """Forget the state and the gate's history, not the stamps."""
         self._guard.reset(keep_stamp=True)

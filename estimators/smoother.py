@@ -414,9 +414,16 @@ class FixedLagSmoother:
         self._guard.reset()
         self._forget()
 
-    def _forget(self) -> None:
+    def forget_track(self) -> None:
+        """A person lost (the frame loop's `lost`): forget the state, the window and the
+        gate's history; keep the stamps and the history of depth readings that judges the
+        next keypoint (`keypoint_check`), as a track restart after `max_gap_s` does."""
+        self._forget(keep_history=True)
+
+    def _forget(self, *, keep_history: bool = False) -> None:
         """Forget the state, the window and the gate's history, not the stamps."""
-        self._guard.reset(keep_stamp=True)
+        if not keep_history:
+            self._guard.reset(keep_stamp=True)
         self._gate.reset()
         self._drop_window()
         self._reported_t_ns = None

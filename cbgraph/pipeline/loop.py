@@ -29,7 +29,7 @@ from cbgraph.pipeline.records import LoopOutput, Reason, grow_stale
 from cbgraph.pipeline.telemetry import LatencyTelemetry, format_summary
 from cbgraph.sources.errors import CorruptFrameError, StreamError
 from cbgraph.sources.feed import Arrival, Feed
-from estimators.base import Estimator
+from estimators.base import Estimator, forget_track
 from estimators.records import Estimate, Measurement
 
 __all__ = [
@@ -403,7 +403,8 @@ class FrameLoop:
         answer is an empty distance, and the estimator is reset so that the person, when
         back, starts a fresh track (counted `tracks_lost`). A distance that is negative or
         not finite is lost too, whatever its age. A `held` estimate (no frame came) is at
-        best coasting."""
+        best coasting. The estimator forgets the track, not the readings' history
+        (`estimators.base.forget_track`)."""
         plausible = e.initialized and math.isfinite(e.distance_m) and e.distance_m >= 0.0
         if age_ns is not None and plausible:
             if age_ns <= self._max_reading_age_ns and not held:
@@ -411,7 +412,7 @@ class FrameLoop:
             if age_ns <= self._max_coast_ns:
                 return dataclasses.replace(e, status="coasting")
         if e.initialized:
-            self.estimators[kind].reset()
+            forget_track(self.estimators[kind])
             self._last_good.pop(kind, None)
             self.telemetry.count("tracks_lost")
             if kind == self.primary:

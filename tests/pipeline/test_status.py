@@ -7,6 +7,7 @@ in the files and the bag."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 from pathlib import Path
 
@@ -118,3 +119,27 @@ def test_the_bag_carries_the_status_as_a_string(tmp_path: Path) -> None:
     assert [t for t, _ in got] == [m.t_ns for m in ms]
     lost = np.array([s == "lost" for _, s in got])
     assert np.isnan(np.array(ranges)[lost]).all()
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_lost_track_keeps_the_readings_that_judge_the_next_keypoint(kind: str) -> None:
+    """The loop's `lost` forgets the track, not the depth history (`forget_track`): the
+    first absurd keypoint after it is still dropped by the cross-check, where a full
+    `reset` would let it start the new track (bench/robustness.py, outdoor_postures)."""
+    from cbgraph.config import load_config
+    from estimators.base import forget_track
+    from estimators.registry import create
+
+    config = dataclasses.replace(load_config().estimator, kind=kind)
+    assert config.keypoint_check.enabled
+    history = [Measurement(t_ns=k * FRAME_NS, depth_m=9.0) for k in range(10)]
+    absurd = Measurement(t_ns=10 * FRAME_NS, depth_m=9.0, keypoint_m=50.0)
+    kept, wiped = create(config), create(config)
+    for m in history:
+        kept.update(m)
+        wiped.update(m)
+    forget_track(kept)
+    wiped.reset()
+    after = kept.update(absurd)
+    assert kept.stats.keypoint_rejected == 1 and not after.keypoint_used
+    assert wiped.update(absurd).keypoint_used and wiped.stats.keypoint_rejected == 0
