@@ -282,22 +282,29 @@ class FrameLoop:
         self._restart_if_needed(arrival)
         front_end = self.front_end
         front_end.last_network_ns = 0
-        t0 = clock.now_ns()
         fault: Reason = ""
         message = ""
         report: Any = None
         try:
+            # Before the front end's clock starts: a lazy frame decodes here (its images are
+            # read on first access), so the stages stay the network and the rest.
             self.validate(frame)
-            measurement = front_end.measure(frame, arrival.t_ns)
-            report = getattr(front_end, "last_report", None)
-            self._measured += 1
         except InputError as exc:
             self._raise_if_unreadable(exc)
             fault, message = "corrupt_frame", str(exc)
-        except NetworkError as exc:
-            fault, message = "network_error", str(exc)
-        except Exception as exc:  # a front-end failure must not stop the loop; counted
-            fault, message = "frontend_error", f"{type(exc).__name__}: {exc}"
+        t0 = clock.now_ns()
+        if not fault:
+            try:
+                measurement = front_end.measure(frame, arrival.t_ns)
+                report = getattr(front_end, "last_report", None)
+                self._measured += 1
+            except InputError as exc:
+                self._raise_if_unreadable(exc)
+                fault, message = "corrupt_frame", str(exc)
+            except NetworkError as exc:
+                fault, message = "network_error", str(exc)
+            except Exception as exc:  # a front-end failure must not stop the loop; counted
+                fault, message = "frontend_error", f"{type(exc).__name__}: {exc}"
         if fault:
             # The frame exists, its readings do not: the estimators still see its stamp.
             measurement = Measurement(t_ns=arrival.t_ns, ego_velocity_mps=_ego_of(frame))
