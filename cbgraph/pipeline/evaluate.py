@@ -47,10 +47,7 @@ def evaluate(
     loop.run()
     estimates: dict[str, list[Estimate]] = {label: [] for label in estimators}
     for out in outputs:
-        t_ns = out.frame_t_ns
-        for label, e in out.estimates.items():
-            if t_ns is not None and e.t_ns != t_ns:
-                e = Estimate.uninitialized(t_ns)
+        for label, e in out.answers().items():
             estimates[label].append(e)
     return estimates, loop
 

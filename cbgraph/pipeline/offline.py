@@ -207,9 +207,7 @@ class _Outputs:
             ]
         )
         self._frames_handle.flush()
-        for kind, e in out.estimates.items():
-            if e.t_ns != t_ns:  # an estimator that failed on this frame answers nothing
-                e = Estimate.uninitialized(t_ns)
+        for kind, e in out.answers().items():
             self.estimates[kind].write(e)
             self.bags[kind].write(m, e, sh_line_px=sh_line_px, ground_truth_m=gt)
             self.estimates_by_kind[kind].append(e)

@@ -77,6 +77,18 @@ class LoopOutput:
     def age_s(self) -> float:
         return self.age_ns * 1e-9
 
+    def answers(self) -> dict[str, Estimate]:
+        """Each kind's answer to this output's frame, as a per-frame file records it: an
+        estimator that failed on the frame (its held estimate is of an earlier frame)
+        answers it uninitialised. Empty for an output without a frame."""
+        t_ns = self.frame_t_ns
+        if t_ns is None:
+            return {}
+        return {
+            kind: e if e.t_ns == t_ns else Estimate.uninitialized(t_ns)
+            for kind, e in self.estimates.items()
+        }
+
 
 def grow_stale(
     last: Estimate, age_s: float, *, rate_sigma_mps: float, accel_sigma_mps2: float
