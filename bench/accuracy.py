@@ -10,6 +10,7 @@ smoother on the default front end (median depth, per-frame sigmas) over the same
     PYTHONPATH=. python bench/accuracy.py               # full: 6 scenarios x 5 seeds
     PYTHONPATH=. python bench/accuracy.py --quick       # 3 paper scenarios x 2 seeds, 20 s
     PYTHONPATH=. python bench/accuracy.py --seeds 3 --scenarios discrete,lateral
+    PYTHONPATH=. python bench/accuracy.py --held-out    # the final tables (bench/held_out.py)
 
 Writes bench/results/accuracy.md (accuracy-quick.md with --quick) and accuracy_<scenario>.png.
 """
@@ -49,6 +50,7 @@ from cbgraph.paths import config_path  # noqa: E402
 from cbgraph.pipeline.evaluate import run_estimator, run_estimators  # noqa: E402
 from cbgraph.plots import plot_distance_and_error  # noqa: E402
 from cbgraph.sim import PAPER_FRONTEND, SCENARIOS, simulate  # noqa: E402
+from cbgraph.sim import families  # noqa: E402
 from cbgraph.sim.evaluate import raw_series  # noqa: E402
 from cbgraph.sinks.tables import TableRow, paper_table  # noqa: E402
 from estimators.config import (  # noqa: E402
@@ -69,7 +71,7 @@ VARIANTS: tuple[str, ...] = get_args(EkfVariant)
 ON_GATED: tuple[str, ...] = get_args(OnGatedDepth)
 # The baseline rule (docs/paper-mapping.md, "Which EKF the tables call paper EKF"): chosen on
 # the paper's three indoor scenarios with seeds that no other table uses.
-SELECTION_SEEDS: tuple[int, ...] = (100, 101, 102, 103, 104)
+SELECTION_SEEDS: tuple[int, ...] = tuple(families.SELECTION_SEEDS)
 SELECTION_SCENARIOS: tuple[str, ...] = ("discrete", "continuous", "lateral")
 PAPER_EKF = "paper EKF (paper.yaml)"
 HEADLINE_LAG_S = 1.0
@@ -638,7 +640,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--output", type=Path, default=REPO / "bench" / "results", help="results folder"
     )
+    parser.add_argument(
+        "--held-out",
+        action="store_true",
+        help="the final tables instead: held-back seeds x every overshoot family (bench/held_out.py)",
+    )
     args = parser.parse_args(argv)
+    if args.held_out:
+        from bench import held_out
+
+        forward = ["--output", str(args.output)]
+        forward += ["--quick"] if args.quick else []
+        forward += ["--scenarios", args.scenarios] if args.scenarios else []
+        return held_out.main(forward)
     seeds = list(range(args.seeds if args.seeds is not None else (2 if args.quick else 5)))
     if args.scenarios:
         scenarios = [s.strip() for s in args.scenarios.split(",") if s.strip()]
@@ -649,8 +663,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unknown scenario {unknown[0]!r}; known scenarios: {', '.join(SCENARIOS)}")
     if not seeds:
         parser.error("--seeds must be at least 1")
-    if set(seeds) & set(SELECTION_SEEDS):
-        parser.error(f"seeds {SELECTION_SEEDS} are kept for choosing the baseline")
+    kept = [seed for seed in seeds if families.seed_use(seed) != "development"]
+    if kept:
+        parser.error(
+            f"seed {kept[0]} is kept for {families.seed_use(kept[0])} (cbgraph.sim.families)"
+        )
     args.output.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     chosen, selection_rmse, shipped = select_baseline(20.0 if args.quick else None)

@@ -1,20 +1,20 @@
 """The simulation's single sources against the paper's (issue 14, part 3): keypoint alone and
 depth alone, RMSE and mean error against the truth, in the paper's three indoor scenarios,
 next to the paper's Tables I-III (motion capture). A sensor model is held to within 25% of
-the paper's figure; this bench says where it is, and what in the model makes the gap:
+the paper's figure; the `sim:` defaults are calibrated to it on the calibration seeds
+200-204 (`cbgraph.sim.families.CALIBRATION_SEEDS`), and checked on development seeds:
 
-- `as shipped`: `default.yaml`'s `sim:` section (people of both sexes and all sizes, the
-  estimator assuming a 0.50 m S-H line);
-- `the model's man`: the person eq. 1 and the pinhole's L = 0.50 m were made for (male,
-  no spread of sizes), as the paper's subject was for its own model;
-- `the model's man, no lean events`: and without the deliberate leans towards the camera.
+- `calibrated (default.yaml)`: the shipped `sim:` section, the paper's subject (one man,
+  S-H 0.49 m against the assumed 0.50 m);
+- `ANSUR II people`: the same sensors with people of both sexes and all sizes (men 0.50 m,
+  women 0.45 m, 6% spread), as the simulation drew them before the calibration;
+- `before the calibration`: the sensor and body models as they were (issue 14's 58.4 / 52.0
+  / 60.6 cm keypoint, 26.8 / 52.7 / 44.6 cm depth).
 
-It changes no default: the numbers are a measurement, for the calibration to come.
+    PYTHONPATH=. python bench/single_source.py                 # calibration seeds 200-204
+    PYTHONPATH=. python bench/single_source.py --seeds 0-4     # development seeds
 
-    PYTHONPATH=. python bench/single_source.py            # seeds 0-4
-    PYTHONPATH=. python bench/single_source.py --seeds 2
-
-Writes bench/results/single_source.md.
+Writes bench/results/single_source.md (single_source-<seeds>.md for other seeds).
 """
 
 from __future__ import annotations
@@ -39,20 +39,41 @@ from cbgraph.metrics import error_by_band, error_stats  # noqa: E402
 from cbgraph.sim import PAPER_FRONTEND, simulate  # noqa: E402
 from cbgraph.sim.config import SimConfig  # noqa: E402
 from cbgraph.sim.evaluate import raw_series  # noqa: E402
+from cbgraph.sim.families import seed_use  # noqa: E402
 
 SCENARIOS = ("discrete", "continuous", "lateral")
 TOLERANCE = 0.25  # within 25% of the paper's figure
 
 
 def variants(shipped: SimConfig) -> dict[str, SimConfig]:
-    man = replace(shipped, body=replace(shipped.body, male_fraction=1.0, relative_spread=0.0))
-    return {
-        "as shipped": shipped,
-        "the model's man": man,
-        "the model's man, no lean events": replace(
-            man, keypoints=replace(man.keypoints, lean_event_rate_hz=0.0)
+    ansur = replace(shipped.body, male_fraction=0.5, male_sh_m=0.50, relative_spread=0.06)
+    before = replace(
+        shipped,
+        depth=replace(
+            shipped.depth,
+            overshoot_at_9m_m=0.75,  # 0.03 (Z - 4)^2
+            spike_rate_hz=0.3,
+            spike_scale_max=1.6,
+            motion_outlier_per_mps=0.15,
+            edge_error_m=0.4,
+            edge_band_fraction=0.12,
         ),
+        keypoints=replace(shipped.keypoints, placement_sigma=0.0),
+        body=ansur,
+    )
+    return {
+        "calibrated (default.yaml)": shipped,
+        "ANSUR II people": replace(shipped, body=ansur),
+        "before the calibration": before,
     }
+
+
+def parse_seeds(text: str) -> list[int]:
+    """`200-204` or `0,3,7`."""
+    if "-" in text:
+        lo, hi = (int(v) for v in text.split("-", 1))
+        return list(range(lo, hi + 1))
+    return [int(v) for v in text.split(",") if v]
 
 
 def cell(sim_cm: float, paper_cm: float) -> str:
@@ -64,13 +85,16 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 (default 5)")
+    parser.add_argument(
+        "--seeds", default="200-204", help="seeds, `lo-hi` or comma-separated (default 200-204)"
+    )
     parser.add_argument(
         "--output", type=Path, default=REPO / "bench" / "results", help="results folder"
     )
     args = parser.parse_args(argv)
-    if args.seeds < 1:
-        parser.error("--seeds must be at least 1")
+    seeds = parse_seeds(args.seeds)
+    if not seeds:
+        parser.error("--seeds must name at least one seed")
     started = time.perf_counter()
     shipped = load_config().sim
     rows: list[str] = []
@@ -79,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
         cells = [name]
         for scenario in SCENARIOS:
             kp, dp, truth = [], [], []
-            for seed in range(args.seeds):
+            for seed in seeds:
                 run = simulate(scenario, seed, config)
                 raw = raw_series(run.measurements(PAPER_FRONTEND))
                 kp.append(raw.keypoint_m)
@@ -94,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
                 cell(100 * d.rmse_m, ref["depth"][1]),
                 cell(100 * abs(d.mean_m), ref["depth"][0]),
             ]
-            if name == "as shipped":
+            if name == "calibrated (default.yaml)":
                 by_band = error_by_band(np.concatenate(dp), t)
                 bands[scenario] = {
                     band: f"{100 * s.rmse_m:.1f} ({100 * s.mean_m:+.1f}, {s.n})" if s.n else "-"
@@ -115,7 +139,8 @@ def main(argv: list[str] | None = None) -> int:
         "# The simulation's single sources against the paper's (indoor scenarios)",
         "",
         f"Command: `{' '.join(shlex.quote(a) for a in command)}`  ",
-        f"Date: {dt.datetime.now().strftime('%Y-%m-%d %H:%M')}; seeds 0-{args.seeds - 1}; "
+        f"Date: {dt.datetime.now().strftime('%Y-%m-%d %H:%M')}; seeds {args.seeds} "
+        f"({seed_use(seeds[0])}); "
         f"{time.perf_counter() - started:.0f} s on this machine.",
         "",
         "Each cell: simulation / paper (Tables I-III), cm; `ok` within 25% of the paper's figure.",
@@ -126,7 +151,7 @@ def main(argv: list[str] | None = None) -> int:
         "|" + "|".join(["---"] * len(header)) + "|",
         *rows,
         "",
-        "Depth alone by range band, as shipped: RMSE (mean error, frames), cm:",
+        "Depth alone by range band, calibrated: RMSE (mean error, frames), cm:",
         "",
         "| scenario | " + " | ".join(band_names) + " |",
         "|" + "|".join(["---"] * (len(band_names) + 1)) + "|",
@@ -134,7 +159,8 @@ def main(argv: list[str] | None = None) -> int:
         "",
     ]
     args.output.mkdir(parents=True, exist_ok=True)
-    out = args.output / "single_source.md"
+    name = "single_source.md" if args.seeds == "200-204" else f"single_source-{args.seeds}.md"
+    out = args.output / name
     out.write_text("\n".join(lines), encoding="utf-8")
     print("\n".join(lines))
     print(f"wrote {out}")

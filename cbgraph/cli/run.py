@@ -89,7 +89,10 @@ def print_result(result) -> None:  # type: ignore[no-untyped-def]
         f"no ground truth {c.get('no_ground_truth', 0)}"
     )
     for kind, e in c.get("estimators", {}).items():
-        print(f"  {kind}: depth used {e['depth_used']}, gated {e['depth_gated']}")
+        print(
+            f"  {kind}: depth used {e['depth_used']}, gated {e['depth_gated']}, "
+            f"keypoint used {e['keypoint_used']}"
+        )
     for line in result.warnings:
         print(f"warning: {line}")
     if result.table:

@@ -432,6 +432,7 @@ def _counts(
             "initialized": sum(1 for e in es if e.initialized),
             "depth_used": sum(1 for e in es if e.depth_used),
             "depth_gated": sum(1 for e in es if e.depth_gated),
+            "keypoint_used": sum(1 for e in es if e.keypoint_used),
             **{status: sum(1 for e in es if e.status == status) for status in STATUSES},
         }
         for kind, es in estimates.items()

@@ -6,6 +6,7 @@ random number comes from `noise_field`, so a window holds exactly the pixels of 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,7 +16,7 @@ from cbgraph.camera import CameraIntrinsics
 from cbgraph.sim.config import DepthSimConfig
 from cbgraph.sim.noise_field import pixel_normals, pixel_uniforms
 
-__all__ = ["DepthFrameState", "overshoot_m", "render_depth", "rms_m"]
+__all__ = ["OVERSHOOT_REFERENCE_M", "DepthFrameState", "overshoot_m", "render_depth", "rms_m"]
 
 # Random streams of one frame (see noise_field): normals use uniform streams 0 and 1.
 _NOISE, _HOLE, _BLEED = 0, 4, 5
@@ -27,11 +28,26 @@ def rms_m(config: DepthSimConfig, z_m: NDArray[np.float64] | float) -> NDArray[n
     return z * z * config.subpixel_px / (config.fx_px * config.baseline_m)
 
 
+# The overshoot's shapes are pinned at this range: `overshoot_at_9m_m` is the bias there.
+OVERSHOOT_REFERENCE_M = 9.0
+
+
 def overshoot_m(config: DepthSimConfig, z_m: NDArray[np.float64] | float) -> NDArray[np.float64]:
-    """Bias, metres: k * (Z - start)^2 beyond `start`, zero before."""
+    """Bias, metres: zero up to `overshoot_start_m`, then the config's shape (see
+    `DepthSimConfig`), equal to `overshoot_at_9m_m` at 9 m."""
     z = np.asarray(z_m, dtype=np.float64)
-    past = np.maximum(z - config.overshoot_start_m, 0.0)
-    return config.overshoot_m_per_m2 * past * past
+    u = np.maximum(z - config.overshoot_start_m, 0.0) / (
+        OVERSHOOT_REFERENCE_M - config.overshoot_start_m
+    )
+    b9, c = config.overshoot_at_9m_m, config.overshoot_curvature
+    shape = config.overshoot_shape
+    if shape == "none":
+        return np.zeros_like(z)
+    if shape == "quadratic":
+        return b9 * u * u
+    if shape == "exponential":
+        return b9 * np.expm1(c * u) / math.expm1(c)
+    return b9 * u**c
 
 
 @dataclass(frozen=True)

@@ -60,7 +60,7 @@ TRACK_ID = 1
 
 # Random streams per run (np.random.default_rng((seed, stream))): adding one does not change
 # the others.
-_PERSON, _DETECT, _JITTER, _CONF, _LEAN, _COMMON, _EDGE, _SPIKE, _MOTION = range(9)
+_PERSON, _DETECT, _JITTER, _CONF, _LEAN, _COMMON, _EDGE, _SPIKE, _MOTION, _PLACE = range(10)
 
 
 def camera_for(config: SimConfig) -> CameraIntrinsics:
@@ -99,6 +99,22 @@ def _ar1(rng: np.random.Generator, n: int, dt_s: float, tau_s: float) -> NDArray
     out = np.empty(n)
     out[0] = w[0]
     for k in range(1, n):
+        out[k] = a * out[k - 1] + b * w[k]
+    return out
+
+
+def _ar1_columns(
+    rng: np.random.Generator, shape: tuple[int, ...], dt_s: float, tau_s: float
+) -> NDArray[np.float64]:
+    """Unit-variance AR(1) sequences along axis 0 of `shape`, one per remaining index."""
+    w = rng.standard_normal(shape)
+    if tau_s <= 0 or shape[0] == 0:
+        return w
+    a = math.exp(-dt_s / tau_s)
+    b = math.sqrt(1.0 - a * a)
+    out = np.empty(shape)
+    out[0] = w[0]
+    for k in range(1, shape[0]):
         out[k] = a * out[k - 1] + b * w[k]
     return out
 
@@ -164,6 +180,16 @@ class SimRun:
         )
         self.true_keypoints_xy = true_px
         self.keypoints_xy = true_px + kc.jitter_px * rng(_JITTER).standard_normal(true_px.shape)
+        if kc.placement_sigma > 0:
+            # The network's placement error scales with the person's S-H length in the image.
+            sh_px = np.linalg.norm(
+                (true_px[:, 5] + true_px[:, 6]) / 2.0 - (true_px[:, 11] + true_px[:, 12]) / 2.0,
+                axis=-1,
+            )
+            place = _ar1_columns(rng(_PLACE), true_px.shape, dt_s, kc.placement_tau_s)
+            self.keypoints_xy = (
+                self.keypoints_xy + kc.placement_sigma * sh_px[:, None, None] * place
+            )
         conf = kc.confidence_mean - kc.confidence_drop_per_m * z[:, None]
         conf = conf + kc.confidence_sigma * rng(_CONF).standard_normal((n, 17))
         inside = (

@@ -99,20 +99,26 @@ frontend:
 sim:
   rate_hz: 30.0
   camera: d435i_1280x720
+  # Calibrated to the paper's single-source errors (docs/simulation.md, bench/single_source.py).
   depth:
     subpixel_px: 0.08          # rms(Z) = Z^2 * subpixel / (fx * B)
     fx_px: 645.0
     baseline_m: 0.050
-    overshoot_start_m: 4.0     # bias = k * (Z - 4)^2 past 4 m
-    overshoot_m_per_m2: 0.03
+    overshoot_shape: quadratic # bias = b9 * ((Z - 4) / 5)^2 past 4 m
+    overshoot_start_m: 4.0
+    overshoot_at_9m_m: 1.75
     hole_rate: 0.04
+    spike_rate_hz: 1.2
+    motion_outlier_per_mps: 0.03
+    edge_error_m: 0.2
   keypoints:
     jitter_px: 2.0
+    placement_sigma: 0.035     # share of the S-H length in the image
     miss_rate: 0.02
-  body:
-    male_sh_m: 0.50
-    female_sh_m: 0.45
-    relative_spread: 0.06
+  body:                        # the paper's subject: one man, 2% below the assumed 0.50 m
+    male_fraction: 1.0
+    male_sh_m: 0.49
+    relative_spread: 0.0
 # Follow controller (cbgraph.control; `cbgraph follow-sim`, bench/follow.py): PID on the
 # estimated distance, limits, minimum-distance guard, yaw centring, stale-estimate fallback.
 # Output frame and every rule: docs/control.md.

@@ -23,10 +23,13 @@ estimator:
   ekf:
     # The baseline rule of docs/paper-mapping.md (lowest mean online RMSE over the paper's
     # indoor scenarios on the selection seeds 100-104, among every variant x on_gated_depth
-    # with Algorithm 2's gate) chooses Algorithm 3 as printed: the keypoint only
-    # initialises, a flagged depth is skipped. bench/accuracy.py reruns the rule and warns
-    # when this file is no longer its choice; every other reading stays selectable.
-    variant: constant_velocity
+    # with Algorithm 2's gate) chooses, on the simulation calibrated to the paper's single
+    # sources, the keypoint distance as the prediction (Algorithm 1's "C-B approximation"
+    # feeding Algorithm 3), so that a depth reading Algorithm 2 flags is replaced by the
+    # keypoint. Before the calibration the rule chose constant_velocity / skip.
+    # bench/accuracy.py reruns the rule and warns when this file is no longer its choice;
+    # every other reading stays selectable.
+    variant: keypoint_replaces_prediction
     on_gated_depth: skip
     q_p_m2: 0.02
     q_v_m2ps2: 0.8

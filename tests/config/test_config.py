@@ -29,6 +29,9 @@ def test_shipped_configs_load(name: str) -> None:
 def test_paper_config_is_the_paper() -> None:
     est = load_config(CONFIG_DIR / "paper.yaml").estimator
     assert est.kind == "ekf"
+    # The baseline rule's choice (docs/paper-mapping.md): the keypoint is the prediction and
+    # replaces a depth reading Algorithm 2 flags.
+    assert (est.ekf.variant, est.ekf.on_gated_depth) == ("keypoint_replaces_prediction", "skip")
     assert est.gate == GateConfig(kind="paper", paper_factor=1.25, paper_window=10)
     assert (est.ekf.q_p_m2, est.ekf.q_v_m2ps2) == (0.02, 0.8)
     assert est.depth_noise.kind == "paper" and est.depth_noise.paper_variance_m2 == 0.018
@@ -251,7 +254,7 @@ def test_paper_yaml_names_what_it_extends_and_keeps_the_paper() -> None:
     assert read_yaml(CONFIG_DIR / "paper.yaml")["extends"] == "default"
     est = load_config("paper").estimator
     assert not est.gate.recover and not est.keypoint_check.enabled
-    assert est.ekf.variant == "constant_velocity"
+    assert est.ekf.variant == "keypoint_replaces_prediction"  # the baseline rule's choice
 
 
 def test_extends_a_file_relative_to_the_extending_one(tmp_path: Path) -> None:

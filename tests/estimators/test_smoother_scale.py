@@ -254,11 +254,20 @@ def simulated_config(kind: str) -> EstimatorConfig:
 def test_scale_converges_to_the_simulated_persons_scale_and_agrees_with_the_ekf() -> None:
     from cbgraph.frontend.monocular import PinholeModelConfig
     from cbgraph.sim import simulate
+    from cbgraph.sim.config import BodySimConfig, KeypointSimConfig, SimConfig
 
     # The paper's discrete steps, first 20 s: 1 m, 2 m, 3 m with the D435i's good depth.
-    # Seed 5 draws a woman with an S-H length of 0.414 m: scale 0.83 against the assumed
+    # Seed 5 draws, from ANSUR II's people (both sexes, 6% spread), a woman with an S-H length of 0.414 m: scale 0.83 against the assumed
     # 0.50 m (17% off). Tolerance 2% of the true scale, as for the EKF (test_scale.py).
-    run = simulate("discrete", seed=5, max_duration_s=20.0)
+    # The keypoint noise is white here, as the estimators' model assumes: with the calibrated
+    # placement error (3.5% of the S-H length, correlated over 0.5 s) the scale lands 2.1%
+    # off at 7 of its own sigmas (issue 14, part 2: the scale's variance under correlated
+    # keypoint error).
+    ansur = BodySimConfig(male_fraction=0.5, male_sh_m=0.50, relative_spread=0.06)
+    white = KeypointSimConfig(placement_sigma=0.0)
+    run = simulate(
+        "discrete", seed=5, config=SimConfig(body=ansur, keypoints=white), max_duration_s=20.0
+    )
     true_scale = run.person.sh_length_m / PinholeModelConfig().sh_length_m
     assert true_scale == pytest.approx(0.8285, abs=1e-3)
     smoother = FixedLagSmoother(simulated_config("smoother"))
@@ -271,8 +280,11 @@ def test_scale_converges_to_the_simulated_persons_scale_and_agrees_with_the_ekf(
         if k >= 60:
             # Same readings, same linearisation rule; the motion models differ (white
             # acceleration vs the paper's per-step Q) and so do P0: after 2 s the two
-            # scales agree to 1%.
-            assert s[0] == pytest.approx(e[0], rel=0.01)
+            # scales agree to 1.5% (the calibrated depth's 1.2 reflection spikes a second
+            # meet the two gates on different frames), and to 0.5% at the end.
+            assert s[0] == pytest.approx(e[0], rel=0.015)
+    assert s is not None and e is not None
+    assert s[0] == pytest.approx(e[0], rel=0.005)
     scale = smoother.scale_estimate
     assert scale is not None
     assert scale[0] == pytest.approx(true_scale, rel=0.02)

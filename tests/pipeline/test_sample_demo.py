@@ -30,13 +30,14 @@ def test_sample_demo(tmp_path: Path) -> None:
     ]
     # The person is found in every frame; the smoother's fusion beats the monocular model
     # alone. The paper's EKF (paper.yaml: Algorithm 2's gate drops about 40% of the good depth
-    # readings here and the filter coasts through them) stays within a few decimetres.
+    # readings here, and the keypoint stands in for them) stays within a few decimetres.
     assert rows["keypoint (monocular)"].n == 151
     assert rows["smoother (online)"].rmse_cm < rows["keypoint (monocular)"].rmse_cm
     assert rows["smoother (smoothed, fixed lag)"].rmse_cm < rows["keypoint (monocular)"].rmse_cm
     assert rows["ekf (online)"].n == 151 and rows["ekf (online)"].rmse_cm < 40.0
     gated = c["estimators"]["ekf"]["depth_gated"]
     assert 0.2 * 151 < gated < 0.6 * 151  # Algorithm 2 taken literally (docs/paper-mapping.md)
+    assert c["estimators"]["ekf"]["keypoint_used"] > 0  # the paper's EKF fuses the keypoint
     assert (tmp_path / "run" / "plot.png").exists()
     saved = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert saved["table_cm"][2]["name"] == "ekf (online)"

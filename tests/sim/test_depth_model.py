@@ -44,9 +44,31 @@ def test_rms_law_hand_values() -> None:
 
 def test_overshoot_hand_values() -> None:
     cfg = DepthSimConfig()
-    # 0.03 * (Z - 4)^2 past 4 m: 0 at 2 and 4 m, 0.03 at 5 m, 0.27 at 7 m, 1.08 at 10 m.
+    # Calibrated default: 1.75 * u^2 with u = (Z - 4) / 5 past 4 m, i.e. 0.07 (Z - 4)^2:
+    # 0 at 2 and 4 m, 0.07 at 5 m, 0.63 at 7 m, 1.75 at 9 m, 2.52 at 10 m.
     np.testing.assert_allclose(
-        overshoot_m(cfg, [2.0, 4.0, 5.0, 7.0, 10.0]), [0, 0, 0.03, 0.27, 1.08]
+        overshoot_m(cfg, [2.0, 4.0, 5.0, 7.0, 9.0, 10.0]), [0, 0, 0.07, 0.63, 1.75, 2.52]
+    )
+
+
+@pytest.mark.parametrize(
+    ("shape", "b9", "c", "expected"),
+    [
+        # (e^(2 u) - 1) / (e^2 - 1) at u = 0.2, 0.6, 1: 0.07698, 0.36314, 1.
+        ("exponential", 1.0, 2.0, [0.0, 0.0769792, 0.3631392, 1.0]),
+        # u^3 * 4.5 (50% of 9 m at 9 m): 0.036, 0.972, 4.5.
+        ("power", 4.5, 3.0, [0.0, 0.036, 0.972, 4.5]),
+        # A slight undershoot: -0.2 u^2.
+        ("quadratic", -0.2, 2.0, [0.0, -0.008, -0.072, -0.2]),
+        ("none", 1.0, 2.0, [0.0, 0.0, 0.0, 0.0]),
+    ],
+)
+def test_overshoot_shapes_hand_values(
+    shape: str, b9: float, c: float, expected: list[float]
+) -> None:
+    cfg = DepthSimConfig(overshoot_shape=shape, overshoot_at_9m_m=b9, overshoot_curvature=c)  # type: ignore[arg-type]
+    np.testing.assert_allclose(
+        overshoot_m(cfg, [3.0, 5.0, 7.0, 9.0]), expected, rtol=1e-6, atol=1e-12
     )
 
 
@@ -94,12 +116,12 @@ def test_edge_error_ramps_to_the_image_border() -> None:
     base = render_depth(cfg, CAM, wall_state(3.0, edge=0.0), slice(300, 301), slice(None))
     bent = render_depth(cfg, CAM, wall_state(3.0, edge=1.0), slice(300, 301), slice(None))
     diff = (bent - base)[0]
-    band = 0.12 * 1280  # 153.6 px
-    assert np.all(diff[200:1080] == 0.0)
-    # Column 1279 is 0.5 px from the border: ramp = (153.6 - 0.5) / 153.6.
-    assert diff[1279] == pytest.approx(0.4 * (band - 0.5) / band)
-    assert diff[0] == pytest.approx(0.4 * (band - 0.5) / band)
-    assert diff[1200] == pytest.approx(0.4 * (band - (1280 - 0.5 - 1200)) / band)
+    band = 0.08 * 1280  # 102.4 px, up to 0.2 m at the border (the calibrated defaults)
+    assert np.all(diff[110:1170] == 0.0)
+    # Column 1279 is 0.5 px from the border: ramp = (102.4 - 0.5) / 102.4.
+    assert diff[1279] == pytest.approx(0.2 * (band - 0.5) / band)
+    assert diff[0] == pytest.approx(0.2 * (band - 0.5) / band)
+    assert diff[1200] == pytest.approx(0.2 * (band - (1280 - 0.5 - 1200)) / band)
 
 
 def test_a_window_holds_exactly_the_full_image_pixels() -> None:

@@ -81,9 +81,15 @@ def test_max_duration_cuts_the_run() -> None:
     assert run.n_frames == 61
 
 
+def test_default_person_is_the_papers_calibrated_subject() -> None:
+    # One man, 0.49 m, no spread: the subject the sensor models were calibrated on.
+    people = [draw_person(np.random.default_rng(k), BodySimConfig()) for k in range(20)]
+    assert all(p.male and p.sh_length_m == pytest.approx(0.49, abs=1e-12) for p in people)
+
+
 def test_person_sh_length_statistics() -> None:
     rng = np.random.default_rng(5)
-    cfg = BodySimConfig()
+    cfg = BodySimConfig(male_fraction=0.5, male_sh_m=0.50, relative_spread=0.06)
     people = [draw_person(rng, cfg) for _ in range(6000)]
     men = np.array([p.sh_length_m for p in people if p.male])
     women = np.array([p.sh_length_m for p in people if not p.male])
@@ -102,6 +108,7 @@ def test_monocular_is_wrong_by_the_person_specific_factor() -> None:
         miss_rate_per_m=0.0,
         lean_sigma_deg=0.0,
         lean_event_rate_hz=0.0,
+        placement_sigma=0.0,
     )
     run = simulate("continuous", 3, SimConfig(keypoints=kp), max_duration_s=10.0)
     ms = run.measurements()
@@ -125,7 +132,7 @@ def test_missed_detection_rate() -> None:
 def test_line_mean_depth_overshoots_past_4_m() -> None:
     # Standing still at 7 m (the discrete scenario's top step), no outliers and no common-mode
     # error (its 0.5 s correlation leaves only ~4 independent values in a 4 s pause): the
-    # mean depth error is the overshoot 0.03 * 3^2 = 0.27 m, give or take the per-pixel
+    # mean depth error is the overshoot 0.07 * 3^2 = 0.63 m, give or take the per-pixel
     # noise averaged over ~60 pixels and 120 frames (0.12 m / sqrt(7000) = 1.5 mm).
     depth = DepthSimConfig(
         spike_rate_hz=0.0, motion_outlier_per_mps=0.0, edge_error_m=0.0, temporal_fraction=0.0
@@ -137,7 +144,7 @@ def test_line_mean_depth_overshoots_past_4_m() -> None:
         [m.depth_m - z for m, z, a in zip(ms, run.truth_m, at7, strict=True) if a and m.depth_m]
     )
     assert err.size > 60
-    assert err.mean() == pytest.approx(0.27, abs=0.01)
+    assert err.mean() == pytest.approx(0.63, abs=0.01)
 
 
 def test_same_seed_same_run_other_seed_other_run() -> None:
