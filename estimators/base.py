@@ -112,6 +112,7 @@ class EstimatorStats:
     ego_missing: int = 0
     ego_implausible: int = 0  # of those, a velocity given but beyond MAX_EGO_MPS
     keypoint_rejected: int = 0  # keypoints dropped by `keypoint_check` (depth disagreed)
+    keypoint_foreshortened: int = 0  # of those, for the torso's tilt (`max_width_ratio`)
     gate_recoveries: int = 0  # lock-outs ended by the gate's recovery (`gate.recover`)
     smoothed_skipped: int = 0  # smoother frames never reported as smoothed (see above)
     incredible_states: int = 0  # tracks forgotten for a state that left `credible`
@@ -284,6 +285,13 @@ class MeasurementGuard:
             if depth_m is not None:
                 self.stats.invalid_depths += 1
             depth_m = None
+        if self._depth_history is not None and keypoint_m is not None:
+            ratio = self.config.keypoint_check.max_width_ratio
+            width, sh = measurement.shoulder_width_px, measurement.sh_px
+            if ratio > 0 and width is not None and sh is not None and width > ratio * sh:
+                self.stats.keypoint_rejected += 1
+                self.stats.keypoint_foreshortened += 1
+                keypoint_m, kp_sigma = None, None
         if self._depth_history is not None:
             check_m, check_sigma = keypoint_m, kp_sigma
             if keypoint_scale is not None and keypoint_m is not None and kp_sigma is not None:
@@ -321,7 +329,11 @@ class MeasurementGuard:
         else:
             reference = history.reference(t_ns)
             if reference is None:
-                return False
+                # No trusted depth left to judge by: a keypoint found biased stays dropped
+                # until a trusted depth reading clears it. Lying down beyond the depth's
+                # range, the keypoint reads 3-10x too far for as long as the person lies;
+                # taking it back after `hold_s` drove the estimate to 40-50 m.
+                return self._dropping and keypoint_m is not None
             reference_m, sigma_m, widening_m = reference
         if keypoint_m is None or kp_sigma is None:
             return False

@@ -110,7 +110,16 @@ class KeypointCheckConfig:
     no valid depth, and the keypoint reads 3-10x too far). Hysteresis: after a dropped
     keypoint, the next one judged is dropped already beyond `release_k_sigma` (<= k_sigma)
     combined sigmas, so a keypoint hovering at the threshold does not flip the estimate
-    frame by frame.
+    frame by frame. A keypoint found biased stays dropped while no trusted depth is left to
+    judge it by (a person lying down beyond the depth's range).
+
+    `max_width_ratio` (0: off): a keypoint whose shoulder width exceeds this many S-H
+    lengths is dropped whatever the depth says (`stats.keypoint_foreshortened`): the torso
+    tilts towards the camera, and the pinhole model, made for an upright torso, reads
+    1 / cos(tilt) too far. Upright and facing the camera the ratio is about 0.76 (0.38 m
+    between the shoulder keypoints over 0.50 m); 1.2 is a tilt of about 50 degrees (the
+    keypoint 1.6x too far), beyond a crouch and short of lying down (70 degrees: 2.2).
+    Side on, the width shrinks, so the ratio never trips there.
     """
 
     enabled: bool = False
@@ -123,6 +132,7 @@ class KeypointCheckConfig:
     max_rate_mps: float = bounded(6.0, ge=0, le=1e3)
     hold_s: float = bounded(2.0, ge=0, le=3600)
     release_k_sigma: float = bounded(1.5, gt=0, le=1e3)
+    max_width_ratio: float = bounded(0.0, ge=0, le=100)
 
     def __post_init__(self) -> None:
         for name in ("k_sigma", "history_s"):

@@ -41,6 +41,8 @@ class Measurement:
         sh_px: S-H line length, pixels.
         depth_valid_count: number of valid (non-zero, in-range) depth samples along the line.
         keypoint_confidence: lowest confidence of the four S-H keypoints, 0..1.
+        shoulder_width_px: distance between the two shoulder keypoints, pixels, if both
+            were seen: with `sh_px`, how upright the torso is (`keypoint_check`).
         track_id: tracker id of the target, if tracked.
         ego_velocity_mps: the drone's own velocity along the camera axis, m/s (positive
             moves the camera away from the person), if known.
@@ -56,6 +58,7 @@ class Measurement:
     keypoint_confidence: float | None = None
     track_id: int | None = None
     ego_velocity_mps: float | None = None
+    shoulder_width_px: float | None = None
 
     @property
     def has_keypoint(self) -> bool:

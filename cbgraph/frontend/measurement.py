@@ -290,6 +290,7 @@ class MeasurementBuilder:
             keypoint_confidence=min_conf,
             track_id=person.track_id,
             ego_velocity_mps=ego_velocity_mps,
+            shoulder_width_px=a.line.shoulder_width_px,
         )
         return FrameReport(m, a)
 

@@ -70,6 +70,10 @@ class ShLine:
         used: COCO indices of the keypoints that built the line.
         min_confidence: lowest confidence among `used`.
         partial: built from one side only (see the module docstring).
+        shoulder_width_px: distance between the two shoulders, pixels, when both are
+            visible (else None): an upright torso facing the camera is about 0.76 S-H
+            lengths wide, and the width does not shorten when the torso tilts towards the
+            camera while the S-H line does (lying down: 2 or more).
     """
 
     shoulder_xy_px: tuple[float, float]
@@ -78,6 +82,7 @@ class ShLine:
     used: tuple[int, ...]
     min_confidence: float
     partial: bool = False
+    shoulder_width_px: float | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -174,6 +179,11 @@ def sh_line_from_keypoints(
 
     sh_px = float(math.hypot(*(hip - shoulder)))
     min_conf = float(min(conf[i] for i in used))
+    width_px = (
+        float(math.hypot(*(kp[L_SHOULDER] - kp[R_SHOULDER])))
+        if visible[L_SHOULDER] and visible[R_SHOULDER]
+        else None
+    )
     if sh_px < MIN_SH_PX:
         return ShLineMissing(
             "degenerate", f"S-H line is {sh_px:.2f} px long (shorter than {MIN_SH_PX} px)", missing
@@ -185,6 +195,7 @@ def sh_line_from_keypoints(
         used=used,
         min_confidence=min_conf,
         partial=partial,
+        shoulder_width_px=width_px,
     )
 
 

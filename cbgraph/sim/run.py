@@ -385,6 +385,7 @@ def _measure(
         keypoint_confidence=line.min_confidence,
         track_id=TRACK_ID,
         ego_velocity_mps=ego_velocity_mps,
+        shoulder_width_px=line.shoulder_width_px,
     )
 
 

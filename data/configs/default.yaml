@@ -25,6 +25,7 @@ estimator:
     max_rate_mps: 6.0              # relative speed allowed between two depth readings
     hold_s: 2.0                    # no depth this frame: the newest consistent one judges
     release_k_sigma: 1.5           # after a drop, drop again beyond this (hysteresis)
+    max_width_ratio: 1.0           # shoulder width / S-H length beyond this: torso tilted, drop
   depth_noise:
     kind: d435i
     subpixel_px: 0.08

@@ -109,8 +109,14 @@ def guard_config(
         depth_noise=DepthNoiseConfig(kind="paper"),  # sigma_d = sqrt(0.018) = 0.13416 m
         keypoint_noise=KeypointNoiseConfig(kind="constant", sigma_m=SIGMA_KP),
         keypoint_check=KeypointCheckConfig(
-            enabled=enabled, k_sigma=3.0, history=6, min_agree=2, history_s=2.0,
-            max_rate_mps=3.0, hold_s=hold_s, release_k_sigma=release_k_sigma,
+            enabled=enabled,
+            k_sigma=3.0,
+            history=6,
+            min_agree=2,
+            history_s=2.0,
+            max_rate_mps=3.0,
+            hold_s=hold_s,
+            release_k_sigma=release_k_sigma,
         ),
     )
 
@@ -151,9 +157,46 @@ def test_keypoint_check_hand_worked() -> None:
     # Frame 6, age 0.3 s: 0.7225 + 0.9 = 1.6225; |9.0 - 5.0| = 4.0: dropped.
     assert guard.readings(frame(6, 9.0, None)) == Readings(None, None, None, None)
     assert stats.keypoint_rejected == 2
-    # Frame 9, age 0.6 s > hold_s 0.5 s: no judge, kept.
-    assert guard.readings(frame(9, 9.0, None)) == Readings(9.0, SIGMA_KP, None, None)
-    assert stats.keypoint_rejected == 2
+    # Frame 9, age 0.6 s > hold_s 0.5 s: no depth left to judge by, and the keypoint was
+    # found biased at frame 6: it stays dropped (lying down beyond the depth's range).
+    assert guard.readings(frame(9, 9.0, None)) == Readings(None, None, None, None)
+    assert stats.keypoint_rejected == 3
+    # Frame 10: depth 5.0 agrees with frames 0-3 (8.0 at frame 4 does not: 4 of 5) and
+    # judges |5.2 - 5.0| = 0.2 <= 0.7225: kept, and the keypoint is trusted again.
+    assert guard.readings(frame(10, 5.2, 5.0)) == Readings(5.2, SIGMA_KP, 5.0, SIGMA_D)
+    # Frame 16, age 0.6 s > hold_s: no judge, and nothing found it biased: kept.
+    assert guard.readings(frame(16, 9.0, None)) == Readings(9.0, SIGMA_KP, None, None)
+    assert stats.keypoint_rejected == 3
+
+
+def test_a_tilted_torso_drops_the_keypoint_whatever_the_depth() -> None:
+    stats = EstimatorStats()
+    config = guard_config()
+    config = dataclasses.replace(
+        config, keypoint_check=dataclasses.replace(config.keypoint_check, max_width_ratio=1.0)
+    )
+    guard = MeasurementGuard(config, stats)
+
+    def tilted(k: int, width_px: float | None, depth_m: float | None) -> Measurement:
+        return Measurement(
+            t_ns=k * TENTH_S_NS,
+            keypoint_m=5.0,
+            depth_m=depth_m,
+            sh_px=100.0,
+            shoulder_width_px=width_px,
+        )
+
+    # Upright (76 px wide over a 100 px S-H line), exactly at the ratio, one shoulder unseen:
+    # kept.
+    for k, width in enumerate((76.0, 100.0, None)):
+        assert guard.readings(tilted(k, width, 5.0)).keypoint_m == 5.0
+    # 101 px over 100 px: tilted beyond the ratio: dropped, with or without depth.
+    assert guard.readings(tilted(3, 101.0, 5.0)) == Readings(None, None, 5.0, SIGMA_D)
+    assert guard.readings(tilted(4, 220.0, None)) == Readings(None, None, None, None)
+    assert (stats.keypoint_foreshortened, stats.keypoint_rejected) == (2, 2)
+    # Upright again (the last trusted depth, 5.0 m, agrees): kept at once; the tilt is
+    # judged frame by frame.
+    assert guard.readings(tilted(5, 80.0, None)).keypoint_m == 5.0
 
 
 def test_hysteresis_keeps_dropping_a_keypoint_near_the_threshold() -> None:

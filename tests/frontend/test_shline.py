@@ -42,6 +42,18 @@ def test_full_line_joins_the_midpoints() -> None:
     assert line.used == (5, 6, 11, 12)
     assert line.min_confidence == 0.7
     assert not line.partial
+    assert line.shoulder_width_px == 40.0  # (100, 100) to (140, 100)
+
+
+def test_shoulder_width_needs_both_shoulders() -> None:
+    kp, c = person()
+    c[11] = 0.1  # one hip missing: a partial line, both shoulders still seen
+    line = sh_line_from_keypoints(kp, c, 0.5)
+    assert isinstance(line, ShLine) and line.partial and line.shoulder_width_px == 40.0
+    kp, c = person()
+    c[6] = 0.1  # right shoulder missing: no width
+    line = sh_line_from_keypoints(kp, c, 0.5)
+    assert isinstance(line, ShLine) and line.shoulder_width_px is None
 
 
 def test_one_hip_missing_uses_the_visible_side_flagged_partial() -> None:
