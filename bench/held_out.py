@@ -27,7 +27,6 @@ import shlex
 import sys
 import time
 from collections import defaultdict
-from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -39,6 +38,7 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
+from bench.accuracy import f2, table  # noqa: E402
 from cbgraph.config import load_config  # noqa: E402
 from cbgraph.metrics import (  # noqa: E402
     RANGE_BANDS_M,
@@ -131,19 +131,6 @@ def one_run(
             negative = int(np.sum(sm.distance_m[np.isfinite(sm.distance_m)] < 0))
             out[SMOOTHED] = Series([sm.distance_m], [sm.variance_m2], [truth], 0, negative)
     return (scenario, family, seed), draw.describe(), out
-
-
-def f2(x: float) -> str:
-    return "n/a" if not math.isfinite(x) else f"{x:.2f}"
-
-
-def table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    out = [
-        "| " + " | ".join(header) + " |",
-        "|" + "|".join(["---"] + ["---:"] * (len(header) - 1)) + "|",
-    ]
-    out += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(out)
 
 
 def band_mask(truth: NDArray[np.float64], band: tuple[float, float]) -> NDArray[np.bool_]:

@@ -11,7 +11,7 @@ from typing import ClassVar, NamedTuple, Protocol, runtime_checkable
 
 from estimators.config import EstimatorConfig, KeypointCheckConfig
 from estimators.errors import StampError
-from estimators.noise import depth_sigma_m, keypoint_sigma_m
+from estimators.noise import depth_sigma_m, keypoint_sigma_m, with_overshoot_sigma_m
 from estimators.records import Estimate, Measurement, SmoothedEstimate
 
 __all__ = [
@@ -281,6 +281,9 @@ class MeasurementGuard:
             if d_sigma is None:
                 self.stats.invalid_depths += 1
                 depth_m = None
+            else:
+                # The unknown overshoot past 4 m, added to a sigma already found plausible.
+                d_sigma = with_overshoot_sigma_m(cfg.depth_noise, depth_m, d_sigma)
         else:
             if depth_m is not None:
                 self.stats.invalid_depths += 1

@@ -70,6 +70,11 @@ class DepthNoiseConfig:
     """Standard deviation of a depth reading, metres.
 
     kind: `paper` (constant, R = 0.018 m^2) or `d435i` (Z^2 * subpixel / (fx * B) + floor).
+    overshoot_start_m, overshoot_sigma_per_m (0: off): the depth's bias past `start` is not
+        known (the paper: it "overshoots" beyond 4 m; its size differs between cameras), so
+        its uncertainty, `overshoot_sigma_per_m` * (Z - start), is added in quadrature to
+        the sigma, the model's or the measurement's own (a per-frame sigma from the samples'
+        spread cannot see a bias common to all of them).
     """
 
     kind: Literal["paper", "d435i"] = "paper"
@@ -78,6 +83,8 @@ class DepthNoiseConfig:
     fx_px: float = bounded(645.0, ge=1, le=1e5)
     baseline_m: float = bounded(0.050, gt=0, le=10)
     floor_m: float = bounded(0.02, gt=0, le=100)
+    overshoot_start_m: float = bounded(4.0, ge=0, le=100)
+    overshoot_sigma_per_m: float = bounded(0.0, ge=0, le=10)
 
 
 @dataclass(frozen=True)

@@ -9,11 +9,11 @@ import math
 
 from estimators.config import DepthNoiseConfig, KeypointNoiseConfig
 
-__all__ = ["depth_sigma_m", "keypoint_sigma_m"]
+__all__ = ["depth_sigma_m", "keypoint_sigma_m", "with_overshoot_sigma_m"]
 
 
 def depth_sigma_m(config: DepthNoiseConfig, depth_m: float, given_sigma_m: float | None) -> float:
-    """Standard deviation of a depth reading at `depth_m` metres."""
+    """Standard deviation of a depth reading at `depth_m` metres (the sensor's noise)."""
     if given_sigma_m is not None and math.isfinite(given_sigma_m) and given_sigma_m > 0:
         return given_sigma_m
     if config.kind == "paper":
@@ -21,6 +21,15 @@ def depth_sigma_m(config: DepthNoiseConfig, depth_m: float, given_sigma_m: float
     # Stereo depth RMS error: dZ = Z^2 * subpixel / (fx * B) (Intel's D4xx depth RMS formula).
     stereo_m = depth_m * depth_m * config.subpixel_px / (config.fx_px * config.baseline_m)
     return stereo_m + config.floor_m
+
+
+def with_overshoot_sigma_m(config: DepthNoiseConfig, depth_m: float, sigma_m: float) -> float:
+    """`sigma_m` with the unknown overshoot's uncertainty past `overshoot_start_m`,
+    `overshoot_sigma_per_m` * (Z - start), added in quadrature (see `DepthNoiseConfig`)."""
+    past_m = depth_m - config.overshoot_start_m
+    if config.overshoot_sigma_per_m > 0 and past_m > 0:
+        return math.hypot(sigma_m, config.overshoot_sigma_per_m * past_m)
+    return sigma_m
 
 
 def keypoint_sigma_m(

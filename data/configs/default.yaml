@@ -32,6 +32,12 @@ estimator:
     fx_px: 645.0
     baseline_m: 0.050
     floor_m: 0.02
+    # The overshoot past 4 m is not known (its size differs between cameras): its
+    # uncertainty, 0.1 m per metre past 4 m, is added to every depth sigma (a prior, not
+    # fitted; on the development worlds of bench/held_out.py it lowers the smoother's NEES
+    # with the scale from 13-26 to 6-12).
+    overshoot_start_m: 4.0
+    overshoot_sigma_per_m: 0.1
   keypoint_noise:
     kind: proportional
     relative: 0.06
@@ -48,11 +54,12 @@ estimator:
     robust_threshold: 1.345
     accel_sigma_mps2: 1.0
   # Beyond the paper (docs/scale-and-ego.md): the person's scale (true S-H length / assumed)
-  # estimated online (EKF: needs ekf.variant keypoint_measurement), and the drone's own
+  # estimated online, on by default (EKF: needs ekf.variant keypoint_measurement; paper.yaml
+  # turns it off), and the drone's own
   # velocity along the camera axis as a known input of the motion model.
   use_ego_velocity: false
   scale:
-    enabled: false
+    enabled: true            # depth within teach_max_depth_m teaches the person's size
     initial: 1.0
     initial_sigma: 0.1
     random_walk_sigma_per_sqrt_s: 0.0005

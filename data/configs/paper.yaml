@@ -16,6 +16,7 @@ estimator:
   depth_noise:
     kind: paper
     paper_variance_m2: 0.018
+    overshoot_sigma_per_m: 0.0   # beyond the paper (the overshoot's uncertainty): off
   keypoint_noise:
     kind: proportional
     relative: 0.06
@@ -35,6 +36,8 @@ estimator:
     q_v_m2ps2: 0.8
     q_per_second: false
     max_gap_s: null      # beyond the paper (a new track after a gap): off, as published
+  scale:
+    enabled: false       # beyond the paper (the person's size estimated): off, as published
 # The paper's front end: eq. 1 monocular model, mean depth of the S-H line pixels, the
 # estimator's constant noise (no per-frame sigmas).
 frontend:

@@ -7,7 +7,7 @@ import math
 import pytest
 
 from estimators.config import DepthNoiseConfig, KeypointNoiseConfig
-from estimators.noise import depth_sigma_m, keypoint_sigma_m
+from estimators.noise import depth_sigma_m, keypoint_sigma_m, with_overshoot_sigma_m
 
 # D435i at 1280x720: fx = 645 px, B = 0.050 m, subpixel 0.08 px, so
 # dZ = Z^2 * 0.08 / (645 * 0.050) = Z^2 * 0.08 / 32.25 = Z^2 * 0.0024806 m^-1.
@@ -47,6 +47,20 @@ def test_paper_depth_noise_is_the_constant_r() -> None:
 def test_given_depth_sigma_overrides_the_model(kind: str) -> None:
     config = DepthNoiseConfig(kind=kind)  # type: ignore[arg-type]
     assert depth_sigma_m(config, 7.0, 0.031) == 0.031
+
+
+def test_unknown_overshoot_adds_its_uncertainty_past_the_start() -> None:
+    config = DepthNoiseConfig(kind="d435i", floor_m=0.0, overshoot_sigma_per_m=0.1)
+    # Up to 4 m nothing changes; at 7 m: hypot(49 * 0.0024806, 0.1 * 3) = hypot(0.12155, 0.3)
+    # = 0.32369 m; a given sigma gets the same term (0.031 m at 9 m: hypot(0.031, 0.5)).
+    at4 = depth_sigma_m(config, 4.0, None)
+    assert with_overshoot_sigma_m(config, 4.0, at4) == at4 == pytest.approx(16 * 0.08 / 32.25)
+    at7 = depth_sigma_m(config, 7.0, None)
+    assert with_overshoot_sigma_m(config, 7.0, at7) == pytest.approx(0.3236889, rel=1e-6)
+    assert with_overshoot_sigma_m(config, 9.0, 0.031) == pytest.approx(math.hypot(0.031, 0.5))
+    paper = DepthNoiseConfig(kind="paper", overshoot_sigma_per_m=0.1, overshoot_start_m=5.0)
+    assert with_overshoot_sigma_m(paper, 6.0, 0.134) == pytest.approx(math.hypot(0.134, 0.1))
+    assert with_overshoot_sigma_m(DepthNoiseConfig(), 9.0, 0.031) == 0.031  # off by default
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, 0.0, -0.1])

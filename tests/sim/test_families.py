@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import replace
 
@@ -97,8 +98,10 @@ def test_seeds_are_split_by_use() -> None:
 def test_no_estimator_config_holds_the_simulations_truth(name: str) -> None:
     cfg = load_config(config_path(name))
     # The estimators assume 0.50 m; the calibrated subject is 0.49 m and the held-back people
-    # 0.425-0.56 m. Nothing in the estimator section models the sim's overshoot.
+    # 0.425-0.56 m. The estimator knows no overshoot shape or size, only that one may exist
+    # (an uncertainty per metre past 4 m).
     assert cfg.frontend.monocular.pinhole.sh_length_m == 0.50
     assert cfg.sim.body.male_sh_m != cfg.frontend.monocular.pinhole.sh_length_m
-    fields = repr(cfg.estimator)
-    assert "overshoot" not in fields
+    names = {f.name for f in dataclasses.fields(cfg.estimator.depth_noise)}
+    assert not names & {"overshoot_shape", "overshoot_at_9m_m", "overshoot_curvature"}
+    assert not any("overshoot" in f.name for f in dataclasses.fields(cfg.estimator))
