@@ -34,21 +34,25 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
+from cbgraph.clock import MonotonicClock  # noqa: E402
 from cbgraph.config import Config, load_config  # noqa: E402
 from cbgraph.frontend.monocular import PinholeModelConfig  # noqa: E402
 from cbgraph.metrics import RANGE_BANDS_M, band_label, error_by_band  # noqa: E402
-from cbgraph.sim import PAPER_FRONTEND, simulate  # noqa: E402
-from cbgraph.clock import MonotonicClock  # noqa: E402
 from cbgraph.pipeline.evaluate import evaluate  # noqa: E402
 from cbgraph.pipeline.follow import simulate_follow  # noqa: E402
 from cbgraph.pipeline.loop import FrameLoop, MeasurementFrontEnd  # noqa: E402
-from cbgraph.sources.feed import LockstepFeed  # noqa: E402
+from cbgraph.sim import PAPER_FRONTEND, simulate  # noqa: E402
 from cbgraph.sim.closed_loop import follow_metrics  # noqa: E402
+from cbgraph.sim.config import BodySimConfig, KeypointSimConfig, SimConfig  # noqa: E402
+from cbgraph.sources.feed import LockstepFeed  # noqa: E402
 from estimators.config import EstimatorConfig, ScaleConfig  # noqa: E402
 from estimators.records import Measurement  # noqa: E402
 from estimators.registry import create, known_kinds  # noqa: E402
 
 ASSUMED_SH_M = PinholeModelConfig().sh_length_m
+# People of both sexes and all sizes (ANSUR II: men 0.50 m, women 0.45 m, 6% spread), not the
+# calibrated sim's one subject: the scale is what this bench is about.
+ANSUR_PEOPLE = BodySimConfig(male_fraction=0.5, male_sh_m=0.50, relative_spread=0.06)
 CONVERGED = 0.02  # relative error of the scale
 
 
@@ -81,7 +85,9 @@ def check_scale(cfg: EstimatorConfig) -> str | None:
         est = create(with_scale(cfg, True))
     except ValueError as e:
         return f"rejected: {e}"
-    run = simulate("discrete", seed=5, max_duration_s=20.0)
+    # White keypoint noise, as the estimators' model assumes (tests/estimators/test_scale.py).
+    sim = SimConfig(body=ANSUR_PEOPLE, keypoints=KeypointSimConfig(placement_sigma=0.0))
+    run = simulate("discrete", seed=5, config=sim, max_duration_s=20.0)
     for m in run.measurements(PAPER_FRONTEND):
         est.update(m)
     scale = scale_of(est)
@@ -257,6 +263,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--output", type=Path, default=REPO / "bench" / "results")
     args = parser.parse_args(argv)
     config = load_config()
+    config = dataclasses.replace(config, sim=dataclasses.replace(config.sim, body=ANSUR_PEOPLE))
     if args.quick:
         scenarios, seeds = ["discrete", "outdoor_walk"], [0, 1, 2]
         follow_scenarios, follow_seeds = ["outdoor_walk"], [0, 1]

@@ -119,12 +119,15 @@ class EstimatorStats:
 
 
 class Readings(NamedTuple):
-    """The usable readings of one measurement with their sigmas (metres); None = missing."""
+    """The usable readings of one measurement with their sigmas (metres); None = missing.
+    `upright`: False when the shoulder width says the torso is tilted beyond
+    `scale.teach_max_width_ratio` (the frame may not teach the person's scale)."""
 
     keypoint_m: float | None
     keypoint_sigma_m: float | None
     depth_m: float | None
     depth_sigma_m: float | None
+    upright: bool = True
 
 
 class DepthHistory:
@@ -306,7 +309,12 @@ class MeasurementGuard:
             if self._keypoint_rejected(measurement.t_ns, check_m, check_sigma, depth_m, d_sigma):
                 self.stats.keypoint_rejected += 1
                 keypoint_m, kp_sigma = None, None
-        return Readings(keypoint_m, kp_sigma, depth_m, d_sigma)
+        teach_ratio = cfg.scale.teach_max_width_ratio
+        width, sh = measurement.shoulder_width_px, measurement.sh_px
+        upright = not (
+            teach_ratio > 0 and width is not None and sh is not None and width > teach_ratio * sh
+        )
+        return Readings(keypoint_m, kp_sigma, depth_m, d_sigma, upright)
 
     def _keypoint_rejected(
         self,

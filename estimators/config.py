@@ -231,6 +231,10 @@ class ScaleConfig:
     teach_max_depth_m: only a used depth reading up to this distance teaches s (the D435i's
         good range; beyond it the depth's wavy error and overshoot would bias s); other frames
         use s as a known parameter and do not change it.
+    teach_max_width_ratio (0: off): nor does a frame whose shoulder width exceeds this many
+        S-H lengths (`Measurement.shoulder_width_px`; about 0.76 upright and facing the
+        camera): a torso tilted towards the camera (a crouch at 40 degrees reads 0.99) has
+        a short S-H line that would teach s too small. A frame without a width teaches.
     reset: `new_track` resets s to its prior when the measurement's track id changes to a
         different id (a new person); `never` keeps it.
     keypoint_relative: with s estimated, the keypoint noise model's `relative` sigma (the
@@ -244,6 +248,7 @@ class ScaleConfig:
     initial_sigma: float = bounded(0.1, gt=0, le=10)
     random_walk_sigma_per_sqrt_s: float = bounded(0.0005, ge=0, le=10)
     teach_max_depth_m: float = bounded(4.0, ge=0, le=math.inf)
+    teach_max_width_ratio: float = bounded(0.0, ge=0, le=100)
     reset: Literal["new_track", "never"] = "new_track"
     keypoint_relative: float | None = bounded(0.03, ge=0, le=10)
 

@@ -386,7 +386,7 @@ class PaperEkf:
                 x = _State3(r.depth_m, 0.0, s0, P0_pp, 0.0, 0.0, P0_vv, 0.0, var_s0)
                 self._gate.accept(t_ns, r.depth_m, 0.0, P0_pp + _square(r.depth_sigma_m))
                 depth_used = True
-                teach = teaches_scale(scale_cfg, r.depth_m)
+                teach = teaches_scale(scale_cfg, r.depth_m, r.upright)
             elif r.keypoint_m is not None:
                 kp = r.keypoint_m
                 # p0 = s0 kp: Var p0 = P0_pp + kp^2 Var s, Cov(p0, s) = kp Var s.
@@ -415,7 +415,7 @@ class PaperEkf:
                 R = _square(r.depth_sigma_m)
                 y = r.depth_m - x.p
                 if self._gate.accept(t_ns, r.depth_m, y, x.Ppp + R):
-                    teach = teaches_scale(scale_cfg, r.depth_m)
+                    teach = teaches_scale(scale_cfg, r.depth_m, r.upright)
                     corrected = _correct3(x, 1.0, 0.0, y, R, freeze_scale=not teach)
                     if corrected is None:
                         self.stats.invalid_depths += 1

@@ -49,9 +49,10 @@ def readings_config(config: EstimatorConfig) -> EstimatorConfig:
     )
 
 
-def teaches_scale(config: ScaleConfig, depth_used_m: float | None) -> bool:
-    """Whether this frame may change the scale: a used depth reading within the good range."""
-    return depth_used_m is not None and depth_used_m <= config.teach_max_depth_m
+def teaches_scale(config: ScaleConfig, depth_used_m: float | None, upright: bool = True) -> bool:
+    """Whether this frame may change the scale: a used depth reading within the good range,
+    on a torso not seen tilted (`Readings.upright`)."""
+    return upright and depth_used_m is not None and depth_used_m <= config.teach_max_depth_m
 
 
 class TargetWatch:

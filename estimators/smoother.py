@@ -572,7 +572,7 @@ class FixedLagSmoother:
         )
         depth_var = self._add_depth(graph, key, r, x0)
         # x0 already holds the depth reading, so the keypoint is linearised there.
-        teach = depth and teaches_scale(self.config.scale, r.depth_m)
+        teach = depth and teaches_scale(self.config.scale, r.depth_m, r.upright)
         self._keypoint_invalid = False
         keypoint_row = self._add_keypoint3(graph, key, r, x0, P0, teach)
         self.stats.invalid_keypoints += self._keypoint_invalid
@@ -719,7 +719,9 @@ class FixedLagSmoother:
         depth_var = None
         if use_depth and r.depth_m is not None and r.depth_sigma_m is not None:
             depth_var = self._depth_variance(r.depth_m, r.depth_sigma_m, x_pred)
-            teach = math.isfinite(depth_var) and teaches_scale(self.config.scale, r.depth_m)
+            teach = math.isfinite(depth_var) and teaches_scale(
+                self.config.scale, r.depth_m, r.upright
+            )
             if teach:
                 self._add_depth(graph, key, r, x_pred)  # the robust factor on p
                 row: Row = (_E0_3, depth_var)

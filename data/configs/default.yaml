@@ -35,7 +35,7 @@ estimator:
     # The overshoot past 4 m is not known (its size differs between cameras): its
     # uncertainty, 0.1 m per metre past 4 m, is added to every depth sigma (a prior, not
     # fitted; on the development worlds of bench/held_out.py it lowers the smoother's NEES
-    # with the scale from 13-26 to 6-12).
+    # from 13-26 to 9-14).
     overshoot_start_m: 4.0
     overshoot_sigma_per_m: 0.1
   keypoint_noise:
@@ -54,16 +54,20 @@ estimator:
     robust_threshold: 1.345
     accel_sigma_mps2: 1.0
   # Beyond the paper (docs/scale-and-ego.md): the person's scale (true S-H length / assumed)
-  # estimated online, on by default (EKF: needs ekf.variant keypoint_measurement; paper.yaml
-  # turns it off), and the drone's own
+  # estimated online (EKF: needs ekf.variant keypoint_measurement), and the drone's own
   # velocity along the camera axis as a known input of the motion model.
   use_ego_velocity: false
   scale:
-    enabled: true            # depth within teach_max_depth_m teaches the person's size
+    # Off: on the development worlds it lowers the smoother's open-loop RMSE in every
+    # scenario, but in the closed loop (bench/follow.py, outdoor_postures, follow tuning
+    # seeds 4-7) a scale taught while the person bends or lies down led the drone within
+    # 1.4-2.0 m (0.43-0.67 m set-point RMSE with it off, 2.0-2.2 m with it on).
+    enabled: false
     initial: 1.0
     initial_sigma: 0.1
     random_walk_sigma_per_sqrt_s: 0.0005
     teach_max_depth_m: 4.0   # only depth up to here teaches the scale
+    teach_max_width_ratio: 0.9  # nor a torso tilted past ~32 deg (shoulder width / S-H length)
     reset: new_track         # new_track | never
     keypoint_relative: 0.03  # keypoint relative sigma once the scale is estimated
 # Vision front end (cbgraph.frontend): YOLO11n-pose, BoT-SORT, pinhole monocular model,

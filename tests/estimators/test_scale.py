@@ -230,6 +230,40 @@ def test_far_frames_use_the_scale_without_changing_it() -> None:
     assert est.distance_m == pytest.approx(taught[0] * 7.0, rel=0.01)
 
 
+@pytest.mark.parametrize("kind", ["ekf", "smoother"])
+def test_a_tilted_torso_does_not_teach_the_scale(kind: str) -> None:
+    from estimators.registry import create
+
+    config = dataclasses.replace(
+        scaled_config(teach_max_depth_m=4.0, teach_max_width_ratio=0.9), kind=kind
+    )
+    est = create(config)
+    t = 0
+
+    def frame(keypoint_m: float, width_px: float) -> Measurement:
+        return Measurement(
+            t_ns=t, depth_m=3.0, keypoint_m=keypoint_m, sh_px=100.0, shoulder_width_px=width_px
+        )
+
+    for _ in range(60):  # upright (76 px over 100 px): depth teaches s = 3 / 2.5 = 1.2
+        est.update(frame(2.5, 76.0))
+        t += DT_NS
+    taught = est.scale_estimate  # type: ignore[attr-defined]
+    assert taught is not None and taught[0] == pytest.approx(1.2, rel=0.01)
+    for _ in range(60):  # crouched (95 px over 100 px > 0.9): kp 2.0 would teach 1.5
+        e = est.update(frame(2.0, 95.0))
+        t += DT_NS
+        assert e.depth_used and e.keypoint_used
+    after = est.scale_estimate  # type: ignore[attr-defined]
+    assert after is not None and after[0] == pytest.approx(taught[0], rel=1e-9)
+    # Upright again: it teaches again (towards 3 / 2.0 = 1.5).
+    for _ in range(30):
+        est.update(frame(2.0, 76.0))
+        t += DT_NS
+    again = est.scale_estimate  # type: ignore[attr-defined]
+    assert again is not None and again[0] > taught[0] + 0.05
+
+
 def test_scale_resets_on_a_new_track_and_says_so() -> None:
     ekf = PaperEkf(scaled_config(initial=1.0, initial_sigma=0.1))
     t = 0
