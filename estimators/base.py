@@ -130,6 +130,18 @@ class Readings(NamedTuple):
     upright: bool = True
 
 
+def _tilted(measurement: Measurement, max_width_ratio: float) -> bool:
+    """The shoulder width exceeds `max_width_ratio` S-H lengths (0: never): the torso is
+    tilted towards the camera. A measurement without both lengths is not judged."""
+    width, sh = measurement.shoulder_width_px, measurement.sh_px
+    return (
+        max_width_ratio > 0
+        and width is not None
+        and sh is not None
+        and width > max_width_ratio * sh
+    )
+
+
 class DepthHistory:
     """The last `config.history` valid depth readings, to tell a depth reading that follows
     its own recent track from a spike (see `KeypointCheckConfig`)."""
@@ -291,13 +303,11 @@ class MeasurementGuard:
             if depth_m is not None:
                 self.stats.invalid_depths += 1
             depth_m = None
-        if self._depth_history is not None and keypoint_m is not None:
-            ratio = self.config.keypoint_check.max_width_ratio
-            width, sh = measurement.shoulder_width_px, measurement.sh_px
-            if ratio > 0 and width is not None and sh is not None and width > ratio * sh:
-                self.stats.keypoint_rejected += 1
-                self.stats.keypoint_foreshortened += 1
-                keypoint_m, kp_sigma = None, None
+        tilted = _tilted(measurement, cfg.keypoint_check.max_width_ratio)
+        if self._depth_history is not None and keypoint_m is not None and tilted:
+            self.stats.keypoint_rejected += 1
+            self.stats.keypoint_foreshortened += 1
+            keypoint_m, kp_sigma = None, None
         if self._depth_history is not None:
             check_m, check_sigma = keypoint_m, kp_sigma
             if keypoint_scale is not None and keypoint_m is not None and kp_sigma is not None:
@@ -309,11 +319,7 @@ class MeasurementGuard:
             if self._keypoint_rejected(measurement.t_ns, check_m, check_sigma, depth_m, d_sigma):
                 self.stats.keypoint_rejected += 1
                 keypoint_m, kp_sigma = None, None
-        teach_ratio = cfg.scale.teach_max_width_ratio
-        width, sh = measurement.shoulder_width_px, measurement.sh_px
-        upright = not (
-            teach_ratio > 0 and width is not None and sh is not None and width > teach_ratio * sh
-        )
+        upright = not _tilted(measurement, cfg.scale.teach_max_width_ratio)
         return Readings(keypoint_m, kp_sigma, depth_m, d_sigma, upright)
 
     def _keypoint_rejected(

@@ -58,6 +58,14 @@ HELD_BACK_SEEDS = range(1000, 1005)
 PERSON_SCALE_RANGE = (0.85, 1.12)
 ASSUMED_SH_M = 0.50  # what the estimators' monocular model assumes
 _STREAM = 7919  # the families' random stream: no run stream uses it
+# The depth model's overshoot shape behind each family.
+_SHAPE = {
+    "none": "none",
+    "quadratic": "quadratic",
+    "exponential": "exponential",
+    "relative": "power",
+    "undershoot": "quadratic",
+}
 
 
 @dataclass(frozen=True)
@@ -72,14 +80,15 @@ class WorldDraw:
     person_scale: float
 
     def describe(self) -> str:
-        shape = {
-            "none": "none",
-            "quadratic": f"{self.at_9m_m:+.2f} m at 9 m, quadratic",
-            "exponential": f"{self.at_9m_m:+.2f} m at 9 m, exponential c {self.curvature:.2f}",
-            "relative": f"{self.at_9m_m:+.2f} m at 9 m, power {self.curvature:.2f}",
-            "undershoot": f"{self.at_9m_m:+.2f} m at 9 m, quadratic",
-        }[self.family]
-        return f"{self.family}: from {self.start_m:.2f} m, {shape}; person x{self.person_scale:.3f}"
+        shape = _SHAPE[self.family]
+        if shape == "none":
+            text = "none"
+        elif shape == "quadratic":
+            text = f"{self.at_9m_m:+.2f} m at 9 m, quadratic"
+        else:
+            c = "exponential c" if shape == "exponential" else "power"
+            text = f"{self.at_9m_m:+.2f} m at 9 m, {c} {self.curvature:.2f}"
+        return f"{self.family}: from {self.start_m:.2f} m, {text}; person x{self.person_scale:.3f}"
 
 
 def seed_use(seed: int) -> str:
@@ -115,16 +124,9 @@ def _draw(family: Family, seed: int) -> WorldDraw:
 def draw_world(base: SimConfig, family: Family, seed: int) -> tuple[SimConfig, WorldDraw]:
     """`base` with the overshoot and the person of one draw of `family` (see the module)."""
     draw = _draw(family, seed)
-    shape = {
-        "none": "none",
-        "quadratic": "quadratic",
-        "exponential": "exponential",
-        "relative": "power",
-        "undershoot": "quadratic",
-    }[family]
     depth = replace(
         base.depth,
-        overshoot_shape=shape,  # type: ignore[arg-type]
+        overshoot_shape=_SHAPE[family],  # type: ignore[arg-type]
         overshoot_start_m=draw.start_m,
         overshoot_at_9m_m=draw.at_9m_m,
         overshoot_curvature=draw.curvature,
