@@ -5,9 +5,16 @@ failing ones in .hypothesis/), which is where new failures are found and then fi
 from __future__ import annotations
 
 import os
+import tempfile
 
 from hypothesis import settings
 
 settings.register_profile("ci", derandomize=True, print_blob=True)
 if os.environ.get("CI") == "true":
     settings.load_profile("ci")
+
+# Exported models (the OpenVINO pose model of `frontend.pose.backend: auto`) are cached
+# outside the user's own cache, and reused across runs of the suite.
+os.environ.setdefault(
+    "CBGRAPH_CACHE_DIR", os.path.join(tempfile.gettempdir(), "cbgraph-test-cache")
+)

@@ -26,6 +26,7 @@ COMMANDS: tuple[str, ...] = (
     "online",
     "run",
     "make_sample",
+    "export",
     "demo",
     "simulate",
     "eval",

@@ -21,7 +21,16 @@ from cbgraph.frontend.measurement import FrameReport, MeasurementBuilder, Person
 from cbgraph.frontend.target import TargetDecision, TargetLock
 from estimators.config import DepthNoiseConfig
 
-__all__ = ["FrameResult", "VisionFrontend"]
+__all__ = ["FrameResult", "Inferred", "VisionFrontend"]
+
+
+@dataclass(frozen=True)
+class Inferred:
+    """The network pass of one frame (`VisionFrontend.infer`): its people, and the seconds
+    it took."""
+
+    people: list[PersonObservation]
+    network_s: float
 
 
 @dataclass(frozen=True)
@@ -61,12 +70,18 @@ class VisionFrontend:
         self.pose = PoseNetwork(config.pose)
         two = config.tracker.stages == "two"
         det_w = config.tracker.detector_weights
-        self.detector = PoseNetwork(config.pose, det_w) if two and det_w is not None else self.pose
-        self.tracker = tracker_setup(config.tracker, self.detector.weights)
+        self.detector = (
+            PoseNetwork(config.pose, det_w, task="detect")
+            if two and det_w is not None
+            else self.pose
+        )
+        self.tracker = tracker_setup(config.tracker, self.detector.loaded)
         self.lock = TargetLock(config.target)
         self.builder = MeasurementBuilder(config, intrinsics, depth_noise)
         self.face = None
-        self.notes: list[str] = list(self.tracker.notes)
+        self.notes: list[str] = [*self.pose.notes, *self.tracker.notes]
+        if self.detector is not self.pose:
+            self.notes += self.detector.notes
         if two and det_w is None:
             self.notes.append(
                 "two-stage: no detector_weights configured, the pose model serves as the detector"
@@ -97,6 +112,21 @@ class VisionFrontend:
                 scores[i] = d
         return scores
 
+    @property
+    def pipelinable(self) -> bool:
+        """Whether `infer` on one frame may run while `finish` runs on the previous one:
+        they must not share a model (the two-stage form with the pose model as its own
+        detector runs both passes on one model, which is not safe from two threads)."""
+        return self.config.tracker.stages == "single" or self.detector is not self.pose
+
+    def infer(self, image_bgr: NDArray[np.uint8]) -> Inferred:
+        """The network pass of one frame: its people (detected and tracked). It touches
+        only the detector and its tracker, so it may run on another thread while `finish`
+        handles the previous frame (see `pipelinable`)."""
+        t0 = time.perf_counter()
+        people = self.people(image_bgr)
+        return Inferred(people, time.perf_counter() - t0)
+
     def process(
         self,
         t_ns: int,
@@ -106,10 +136,22 @@ class VisionFrontend:
     ) -> FrameResult:
         """One frame: its people, the target and the target's `Measurement` (which carries
         the frame's `ego_velocity_mps`, the drone's own velocity, when the source has one)."""
+        return self.finish(t_ns, image_bgr, depth_m, ego_velocity_mps, self.infer(image_bgr))
+
+    def finish(
+        self,
+        t_ns: int,
+        image_bgr: NDArray[np.uint8],
+        depth_m: NDArray[np.floating] | None,
+        ego_velocity_mps: float | None,
+        inferred: Inferred,
+    ) -> FrameResult:
+        """The rest of `process` after `infer`: target lock, face checks, the pose pass on
+        the target's crop (two-stage), S-H line, depth, `Measurement`. Frames must be
+        finished in their order."""
         notes: list[str] = []
-        t0 = time.perf_counter()
-        people = self.people(image_bgr)
-        network_s = time.perf_counter() - t0
+        people = inferred.people
+        network_s = inferred.network_s
         t1 = time.perf_counter()
         shape = (int(image_bgr.shape[0]), int(image_bgr.shape[1]))
         # Face checks: while acquiring, when lost past lost_frames, and periodically.

@@ -4,9 +4,11 @@ The tracker YAML is passed through to ultralytics as it is: the user's `tracker.
 shipped `botsort.yaml` / `bytetrack.yaml`. Re-identification (`with_reid: true`, BoT-SORT):
 ultralytics 8.4's `model: auto` takes the appearance features from the detector's own head
 (the Pose head is a Detect subclass), so no ReID model is downloaded; that needs a PyTorch
-`.pt` model. With `.onnx` or `.engine` weights ultralytics would fetch a separate ReID
-classifier (`yolo26n-cls.pt`) from the internet, so ReID is switched off there and a note
-says so.
+`.pt` model run by torch. With exported weights (OpenVINO, `.onnx`, `.engine`) ultralytics
+would fetch a separate ReID model from the internet, so ReID is switched off there and a
+note says so. The offline alternative, the `.pt` model run again by torch on every person's
+crop (ultralytics' `ReID` encoder), costs more than the export saves: bench/frontend.py
+measures it.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from cbgraph.frontend.backends import runtime_of
 from cbgraph.frontend.config import TrackerConfig
 from cbgraph.frontend.errors import InputError
 
@@ -56,10 +59,12 @@ def tracker_setup(config: TrackerConfig, weights: Path) -> TrackerSetup:
     if config.kind != "botsort":
         notes.append(f"with_reid ignored: {config.kind} has no re-identification (use botsort)")
         return TrackerSetup(str(shipped), False, tuple(notes))
-    if weights.suffix != ".pt":
+    runtime = runtime_of(weights)
+    if runtime != "torch":
         notes.append(
             f"ReID disabled: model: auto reads features from a PyTorch .pt model, and with "
-            f"{weights.suffix} weights ultralytics would download a ReID model"
+            f"{runtime} weights ultralytics would download a ReID model (set "
+            f"frontend.pose.backend: torch to keep ReID)"
         )
         return TrackerSetup(str(shipped), False, tuple(notes))
     import yaml

@@ -73,6 +73,9 @@ class OnlineConfig:
         seconds; past it the track is `lost` (an empty distance, the estimator reset, so
         that a person who comes back starts a fresh track). Estimates with no reading for
         more than `max_reading_age_s` and at most this long are `coasting`.
+    pipeline: run the next frame's network pass on a worker thread while this frame's
+        rest (target, S-H line, depth, estimators, outputs) runs, so that the loop keeps
+        up with the network alone (`FrameLoop.step`); false: one stage after the other.
     """
 
     stale_after_s: float = bounded(0.3, gt=0, le=60)
@@ -84,6 +87,7 @@ class OnlineConfig:
     replay_speed: float = bounded(1.0, gt=0, le=math.inf)
     restart_jump_s: float = bounded(1.0, gt=0, le=3600)
     max_coast_s: float = bounded(2.0, gt=0, le=3600)
+    pipeline: bool = True
     realsense: RealSenseConfig = field(default_factory=RealSenseConfig)
     ros2: Ros2Config = field(default_factory=Ros2Config)
 

@@ -21,7 +21,7 @@ if TYPE_CHECKING:
     from cbgraph.camera import CameraIntrinsics
     from cbgraph.frontend.config import FrontendConfig
     from cbgraph.frontend.measurement import FrameReport, FrontendCounters
-    from cbgraph.frontend.runner import VisionFrontend
+    from cbgraph.frontend.runner import Inferred, VisionFrontend
     from cbgraph.pipeline.config import FrontEndSections
 
 __all__ = ["CameraFrontEnd", "SimFrameFrontEnd", "build_front_end"]
@@ -79,12 +79,32 @@ class CameraFrontEnd:
         return [] if self.vision is None else list(getattr(self.vision, "notes", []))
 
     def measure(self, frame: Any, t_ns: int) -> Measurement:
+        return self.finish(frame, self.infer(frame), t_ns)
+
+    @property
+    def pipelinable(self) -> bool:
+        """Whether the frame loop may run `infer` on the next frame while it `finish`es
+        this one (`VisionFrontend.pipelinable`; before the first frame: not known, no)."""
+        return self.vision is not None and self.vision.pipelinable
+
+    def infer(self, frame: Any) -> Inferred:
+        """The network pass of `frame` (the `StagedFrontEnd` protocol); the network is built
+        on the first frame. A network failure is a `NetworkError` (counted)."""
+        vision = self.vision if self.vision is not None else self._build(frame.intrinsics)
+        try:
+            return vision.infer(frame.color)
+        except NetworkError:
+            self.network_failures += 1
+            raise
+
+    def finish(self, frame: Any, inferred: Inferred, t_ns: int) -> Measurement:
+        """The rest of the front end on `frame` after `infer`, in frame order."""
         self.last_report = None
         vision = self._build(frame.intrinsics)
         # The bag's (or flight controller's) own velocity travels with the frame.
         ego = getattr(frame, "ego_velocity_mps", None)
         try:
-            result = vision.process(t_ns, frame.color, frame.depth_m, ego)
+            result = vision.finish(t_ns, frame.color, frame.depth_m, ego, inferred)
         except NetworkError:
             self.network_failures += 1
             raise

@@ -28,7 +28,7 @@ from cbgraph.pipeline.config import OnlineConfig
 from cbgraph.pipeline.records import LoopOutput, Reason, grow_stale
 from cbgraph.pipeline.telemetry import LatencyTelemetry, format_summary
 from cbgraph.sources.errors import CorruptFrameError, StreamError
-from cbgraph.sources.feed import Arrival, Feed
+from cbgraph.sources.feed import Arrival, Feed, LockstepFeed
 from estimators.base import Estimator, forget_track
 from estimators.records import Estimate, Measurement
 
@@ -37,6 +37,7 @@ __all__ = [
     "FrontEnd",
     "MeasurementFrontEnd",
     "Sink",
+    "StagedFrontEnd",
     "validate_frame",
 ]
 
@@ -56,6 +57,36 @@ class FrontEnd(Protocol):
     def measure(self, frame: Any, t_ns: int) -> Measurement:
         """The frame's `Measurement`, stamped `t_ns`."""
         ...
+
+
+class StagedFrontEnd(FrontEnd, Protocol):
+    """A front end in two stages, so that the loop can pipeline them (`OnlineConfig.pipeline`):
+    `infer` (the network) on frame k+1 runs on the loop's worker thread while `finish` (the
+    rest) handles frame k. `measure` is `finish(frame, infer(frame), t_ns)`. `pipelinable`
+    says whether the two may overlap now (they must not share a model)."""
+
+    @property
+    def pipelinable(self) -> bool: ...
+
+    def infer(self, frame: Any) -> Any:
+        """The network pass; raises `NetworkError` (or `InputError` for a bad frame)."""
+        ...
+
+    def finish(self, frame: Any, inferred: Any, t_ns: int) -> Measurement:
+        """The rest, in frame order; sets `last_network_ns` for the frame."""
+        ...
+
+
+@dataclasses.dataclass
+class _Begun:
+    """A frame's first stage: checked (and, pipelined, through the network) on the clock
+    from `t0_ns` to `t1_ns`; `error` is what the check or the network raised."""
+
+    t_take_ns: int
+    t0_ns: int
+    t1_ns: int
+    inferred: Any = None
+    error: Exception | None = None
 
 
 class MeasurementFrontEnd:
@@ -209,6 +240,10 @@ class FrameLoop:
         self._segment: object = None
         self._intrinsics: object = None
         self._measured = 0  # frames through the front end (see `_raise_if_unreadable`)
+        self._worker: Any = None  # the pipelined loop's network thread (`_submit`)
+        self._pending: tuple[Arrival, Any] | None = None  # a frame in the network
+        self._deferred: Exception | None = None  # the feed's failure, raised next step
+        self._ready: tuple[Arrival, _Begun] | None = None  # read ahead, checked (lockstep)
 
     @property
     def estimator(self) -> Estimator:
@@ -219,13 +254,105 @@ class FrameLoop:
 
     def step(self) -> LoopOutput | None:
         """One turn: the next frame's output, a stale output after `stale_after_s` without
-        frames, or None once the feed is finished."""
+        frames, or None once the feed is finished.
+
+        Pipelined (`OnlineConfig.pipeline`, with a `StagedFrontEnd` that is `pipelinable`):
+        once frame k is through the network, frame k+1 is taken (if it has arrived) and
+        sent to the network on the worker thread, and frame k's rest, estimators and sinks
+        run meanwhile. Outputs stay in frame order, one per frame, each as fresh as before;
+        the throughput is the network's rather than the sum of the stages."""
+        if self._pending is not None:
+            return self._finish_pending()
+        if self._deferred is not None:
+            error, self._deferred = self._deferred, None
+            raise error
         arrival = self.feed.take(self._stale_after_ns)
         if arrival is None:
             if self.feed.finished:
+                self.close()
                 return None
             return self._hold("no_frames", None, f"no frame for {self.config.stale_after_s:.3f} s")
-        return self._process(arrival)
+        if self._can_pipeline():
+            self._submit(arrival)
+            return self._finish_pending()
+        return self._process(arrival, self._begin(arrival, infer=False))
+
+    def close(self) -> None:
+        """Stop the worker thread of the pipelined loop (a later `step` starts another)."""
+        if self._worker is not None:
+            self._worker.shutdown(wait=True)
+            self._worker = None
+
+    def _can_pipeline(self) -> bool:
+        return (
+            self.config.pipeline
+            and hasattr(self.front_end, "infer")
+            and bool(getattr(self.front_end, "pipelinable", False))
+        )
+
+    def _submit(self, arrival: Arrival, checked: _Begun | None = None) -> None:
+        if self._worker is None:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="cbgraph-net")
+        future = self._worker.submit(self._begin, arrival, infer=True, checked=checked)
+        self._pending = (arrival, future)
+
+    def _take_now(self) -> Arrival | None:
+        """The feed's next arrival if there is one now; a feed failure is raised after the
+        frames already taken are out (`_deferred`)."""
+        try:
+            return self.feed.take(0)
+        except Exception as exc:
+            self._deferred = exc
+            return None
+
+    def _finish_pending(self) -> LoopOutput:
+        assert self._pending is not None
+        arrival, future = self._pending
+        self._pending = None
+        begun = future.result()
+        # The next frame into the network while this one finishes: the one read ahead
+        # (lockstep), else the newest there is now.
+        if self._ready is not None:
+            (ahead, checked), self._ready = self._ready, None
+            self._submit(ahead, checked)
+        elif self._deferred is None and (following := self._take_now()) is not None:
+            self._submit(following)
+        output = self._process(arrival, begun)
+        if self._pending is not None and isinstance(self.feed, LockstepFeed):
+            # A lockstep feed gives every frame in turn: read and decode the one after
+            # while the network works, so that decoding is off the network's path too.
+            ahead = self._take_now() if self._deferred is None else None
+            if ahead is not None:
+                self._ready = (ahead, self._begin(ahead, infer=False))
+        return output
+
+    def _begin(self, arrival: Arrival, *, infer: bool, checked: _Begun | None = None) -> _Begun:
+        """The frame's check (a lazy frame decodes here, before the front end's clock
+        starts; `checked`: done already) and, with `infer`, its network pass. Errors are
+        kept, not raised: on the worker thread they are answered in `_process`, in frame
+        order."""
+        clock = self.clock
+        if checked is None:
+            t_take = clock.now_ns()
+            try:
+                self.validate(arrival.frame)
+            except InputError as exc:
+                now = clock.now_ns()
+                return _Begun(t_take, now, now, error=exc)
+        else:
+            t_take = checked.t_take_ns
+            if checked.error is not None:
+                return checked
+        t0 = clock.now_ns()
+        if not infer:
+            return _Begun(t_take, t0, t0)
+        try:
+            inferred = self.front_end.infer(arrival.frame)  # type: ignore[attr-defined]
+        except Exception as exc:
+            return _Begun(t_take, t0, clock.now_ns(), error=exc)
+        return _Begun(t_take, t0, clock.now_ns(), inferred)
 
     def run(
         self,
@@ -275,9 +402,9 @@ class FrameLoop:
                 )
             self._intrinsics = intrinsics
 
-    def _process(self, arrival: Arrival) -> LoopOutput:
+    def _process(self, arrival: Arrival, begun: _Begun) -> LoopOutput:
         clock = self.clock
-        t_take = clock.now_ns()
+        t_take = begun.t_take_ns
         frame = arrival.frame
         self._restart_if_needed(arrival)
         front_end = self.front_end
@@ -285,33 +412,34 @@ class FrameLoop:
         fault: Reason = ""
         message = ""
         report: Any = None
+        staged = begun.inferred is not None
+        t0 = begun.t0_ns
+        t_rest = clock.now_ns()  # pipelined: the rest starts now, after the network
         try:
-            # Before the front end's clock starts: a lazy frame decodes here (its images are
-            # read on first access), so the stages stay the network and the rest.
-            self.validate(frame)
+            if begun.error is not None:
+                raise begun.error
+            if staged:
+                measurement = front_end.finish(frame, begun.inferred, arrival.t_ns)  # type: ignore[attr-defined]
+            else:
+                measurement = front_end.measure(frame, arrival.t_ns)
+            report = getattr(front_end, "last_report", None)
+            self._measured += 1
         except InputError as exc:
             self._raise_if_unreadable(exc)
             fault, message = "corrupt_frame", str(exc)
-        t0 = clock.now_ns()
-        if not fault:
-            try:
-                measurement = front_end.measure(frame, arrival.t_ns)
-                report = getattr(front_end, "last_report", None)
-                self._measured += 1
-            except InputError as exc:
-                self._raise_if_unreadable(exc)
-                fault, message = "corrupt_frame", str(exc)
-            except NetworkError as exc:
-                fault, message = "network_error", str(exc)
-            except Exception as exc:  # a front-end failure must not stop the loop; counted
-                fault, message = "frontend_error", f"{type(exc).__name__}: {exc}"
+        except NetworkError as exc:
+            fault, message = "network_error", str(exc)
+        except Exception as exc:  # a front-end failure must not stop the loop; counted
+            fault, message = "frontend_error", f"{type(exc).__name__}: {exc}"
         if fault:
             # The frame exists, its readings do not: the estimators still see its stamp.
             measurement = Measurement(t_ns=arrival.t_ns, ego_velocity_mps=_ego_of(frame))
             self.telemetry.count(fault)
             self.last_errors[fault] = message
         t2 = clock.now_ns()
-        network_ns = min(int(front_end.last_network_ns), t2 - t0)
+        # The front end's time: its network pass and its rest (pipelined, the two are apart).
+        front_ns = (begun.t1_ns - t0) + (t2 - t_rest) if staged else t2 - t0
+        network_ns = min(int(front_end.last_network_ns), front_ns)
         estimates: dict[str, Estimate] = {}
         for kind, estimator in self.estimators.items():
             try:
@@ -373,7 +501,7 @@ class FrameLoop:
             {
                 "capture": t_take - arrival.capture_ns,
                 "network": network_ns,
-                "frontend": t2 - t0 - network_ns,
+                "frontend": front_ns - network_ns,
                 "estimator": t3 - t2,
                 "output": t4 - t3,
                 "total": t4 - arrival.capture_ns,

@@ -35,7 +35,7 @@ def test_missing_weights_say_how_to_get_them(tmp_path: Path) -> None:
     ):
         resolve_weights(tmp_path / "nowhere.pt")
     with pytest.raises(
-        InputError, match=r"unsupported suffix '.h5'; expected one of .pt, .onnx, .engine"
+        InputError, match=r"unsupported suffix '.h5'; expected one of .pt, .onnx, .engine, .xml"
     ):
         resolve_weights(tmp_path / "model.h5")
 

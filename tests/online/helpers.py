@@ -71,3 +71,46 @@ class CentreDepthFrontEnd:
         h, w = frame.depth_m.shape
         d = float(frame.depth_m[h // 2, w // 2])
         return Measurement(t_ns=t_ns, depth_m=d, keypoint_m=d, depth_valid_count=1)
+
+
+@dataclass
+class StagedCentreDepthFrontEnd:
+    """`CentreDepthFrontEnd` in the two stages of `StagedFrontEnd`, on real threads: `infer`
+    notes which thread ran it and sets the frame's `started` event; with `wait_for_next`,
+    `finish` of frame k waits (at most 5 s) for frame k+1's `infer` to start and records
+    whether it did, which shows the overlap without timing anything."""
+
+    stamps: list[int]
+    fail_at: set[int] = field(default_factory=set)
+    wait_for_next: bool = False
+    pipelinable: bool = True
+    last_network_ns: int = 0
+    last_report: object = None
+    infer_threads: list[str] = field(default_factory=list)
+    overlapped: list[bool] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        import threading
+
+        self.started = {t: threading.Event() for t in self.stamps}
+
+    def infer(self, frame: Frame) -> float:
+        import threading
+
+        self.infer_threads.append(threading.current_thread().name)
+        self.started[frame.t_ns].set()
+        if frame.t_ns in self.fail_at:
+            raise NetworkError("pose network failed: RuntimeError: CUDA error")
+        h, w = frame.depth_m.shape
+        return float(frame.depth_m[h // 2, w // 2])
+
+    def finish(self, frame: Frame, inferred: float, t_ns: int) -> Measurement:
+        if self.wait_for_next:
+            i = self.stamps.index(frame.t_ns)
+            if i + 1 < len(self.stamps):
+                self.overlapped.append(self.started[self.stamps[i + 1]].wait(5.0))
+        self.last_network_ns = 1
+        return Measurement(t_ns=t_ns, depth_m=inferred, keypoint_m=inferred, depth_valid_count=1)
+
+    def measure(self, frame: Frame, t_ns: int) -> Measurement:
+        return self.finish(frame, self.infer(frame), t_ns)

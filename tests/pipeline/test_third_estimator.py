@@ -66,9 +66,9 @@ def toy(monkeypatch: pytest.MonkeyPatch) -> Iterator[str]:
     in_loop = [0]
     process = FrameLoop._process
 
-    def counting(self: FrameLoop, arrival: Any) -> Any:
+    def counting(self: FrameLoop, arrival: Any, begun: Any) -> Any:
         in_loop[0] += sum(isinstance(e, LatestReading) for e in self.estimators.values())
-        return process(self, arrival)
+        return process(self, arrival, begun)
 
     monkeypatch.setattr(FrameLoop, "_process", counting)
     yield "toy"
