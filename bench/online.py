@@ -1,16 +1,20 @@
 """Benchmark of the online mode (issue 6). Correctness first, then timings.
 
 1. `loop`: the sample recording (cbgraph.sample, a real person composited into RealSense-like
-   frames) replayed at its recorded rate through the whole online loop with the real
-   YOLO11n-pose network: frames per second, frames skipped, the per-stage split and the
-   estimator's share of each frame. Also a lockstep pass (every frame, back to back) for the
-   loop's throughput. Checked first: the fresh outputs against the recording's ground truth.
+   frames). First the throughput per backend (torch, and OpenVINO where installed): the
+   bare network's frames per second against the whole loop's on the same frames,
+   pipelined and serial. Then the default config replayed at its recorded rate through
+   the whole online loop with the real YOLO11n-pose network: frames per second, frames
+   skipped, the per-stage split and the estimator's share of each frame, and a lockstep
+   pass (every frame, back to back). Checked first: the fresh outputs against the
+   recording's ground truth.
 2. `soak`: one hour of simulated frames at 30 Hz (108,000 frames, run as fast as possible)
    through the online loop and the fixed-lag smoother, without the network: RSS and p99
    latency per simulated minute, first minute against last. Checked first: the estimates
    against the simulation's truth.
 
     PYTHONPATH=. python bench/online.py [--device cpu|cuda] [--only loop|soak] [--minutes 60]
+        [--config CFG]   (e.g. jetson: the TensorRT engine; scripts/jetson_bench.sh)
 
 Writes bench/results/online.json and bench/results/online.md (or --out-dir).
 """
@@ -84,20 +88,106 @@ def truth_lookup(csv_path: Path) -> tuple[np.ndarray, np.ndarray]:
     return t, d
 
 
-def bench_loop(device: str, seconds: float) -> dict:
+def with_pose(config, device: str, backend: str):  # type: ignore[no-untyped-def]
+    pose = dataclasses.replace(
+        config.frontend.pose, device=device, half=device != "cpu", backend=backend
+    )
+    return dataclasses.replace(config, frontend=dataclasses.replace(config.frontend, pose=pose))
+
+
+def bench_throughput(config, bag: Path, backend: str, rounds: int = 6, chunk: int = 50) -> dict:  # type: ignore[no-untyped-def]
+    """The bare network's frames per second on the recording's frames (decoded first), and
+    the whole loop's on the same frames in lockstep (every frame, read and decoded by the
+    loop), pipelined and serial: one backend. On a shared machine the speed drifts by tens
+    of per cent within a minute, so the three run in interleaved rounds of `chunk` frames
+    (the order rotating each round), and each figure is frames over time summed over the
+    rounds."""
+    from cbgraph.pipeline.frontends import CameraFrontEnd
+    from cbgraph.sources.bag import BagSource
+
+    decoded = list(BagSource(bag, config.source, lazy=False))
+    front = CameraFrontEnd(config, decoded[0].intrinsics)
+    vision = front.vision
+    for f in decoded[:3]:  # warm-up
+        vision.infer(f.color)
+
+    def bare(k0: int) -> tuple[int, float]:
+        frames = decoded[k0 : k0 + chunk]
+        t = time.perf_counter()
+        for f in frames:
+            vision.infer(f.color)
+        return len(frames), time.perf_counter() - t
+
+    def loop(k0: int, pipeline: bool) -> tuple[int, float]:
+        lazy = list(BagSource(bag, config.source, lazy=True))[k0 : k0 + chunk]
+        online = dataclasses.replace(config.online, pipeline=pipeline)
+        clock = MonotonicClock()
+        runner = FrameLoop(
+            LockstepFeed(iter(lazy), clock),
+            front,
+            create(config.estimator),
+            config=online,
+            clock=clock,
+        )
+        t = time.perf_counter()
+        n = runner.run()
+        wall = time.perf_counter() - t
+        loops[pipeline] = runner
+        return n, wall
+
+    loops: dict[bool, FrameLoop] = {}
+    methods = {
+        "network": bare,
+        "pipelined": lambda k0: loop(k0, True),
+        "serial": lambda k0: loop(k0, False),
+    }
+    totals = {name: [0, 0.0] for name in methods}
+    names = list(methods)
+    for r in range(rounds):
+        k0 = (r * chunk) % max(len(decoded) - chunk, 1)
+        for name in names[r % 3 :] + names[: r % 3]:
+            n, wall = methods[name](k0)
+            totals[name][0] += n
+            totals[name][1] += wall
+    fps = {name: n / wall for name, (n, wall) in totals.items()}
+    out: dict = {"backend": vision.pose.runtime, "network_fps": fps["network"]}
+    for key in ("pipelined", "serial"):
+        out[f"{key}_fps"] = fps[key]
+        out[f"{key}_ratio"] = fps[key] / fps["network"]
+        out[f"{key}_stages"] = stage_table(loops[key == "pipelined"])
+    out["rounds"], out["chunk"] = rounds, chunk
+    print(
+        f"throughput {out['backend']}: network {fps['network']:.2f} fps, loop pipelined "
+        f"{fps['pipelined']:.2f} fps ({out['pipelined_ratio']:.3f}x), serial "
+        f"{fps['serial']:.2f} fps ({out['serial_ratio']:.3f}x); {rounds} rounds of {chunk}"
+    )
+    return out
+
+
+def bench_loop(device: str, seconds: float, config_name: str | None = None) -> dict:
+    from cbgraph.frontend.backends import missing_packages, runtime_of
     from cbgraph.pipeline.frontends import CameraFrontEnd
     from cbgraph.sample.make import make_sample
     from cbgraph.sources.replay import BagReplaySource
 
-    config = load_config()
-    pose = dataclasses.replace(config.frontend.pose, device=device, half=device != "cpu")
-    config = dataclasses.replace(config, frontend=dataclasses.replace(config.frontend, pose=pose))
+    loaded = load_config(config_name)
+    config = with_pose(loaded, device, loaded.frontend.pose.backend)
+    weights = config.frontend.pose.weights
+    exported = weights is not None and runtime_of(Path(weights)) != "torch"
     with tempfile.TemporaryDirectory() as tmp:
         info = make_sample(tmp, seconds=seconds, rate_hz=15.0)
         t_truth, d_truth = truth_lookup(info.truth_csv)
         results: dict = {
             "recording": {"frames": info.frames, "rate_hz": info.rate_hz, "seconds": info.seconds}
         }
+        if exported:  # an exported model (a Jetson's engine): that one only
+            backends = [config.frontend.pose.backend]
+        else:
+            cpu_openvino = device == "cpu" and not missing_packages("openvino")
+            backends = ["torch"] + (["openvino"] if cpu_openvino else [])
+        results["throughput"] = [
+            bench_throughput(with_pose(config, device, b), info.bag, b) for b in backends
+        ]
         for mode in ("lockstep", "realtime"):
             clock = MonotonicClock()
             front = CameraFrontEnd(config)
@@ -256,7 +346,26 @@ def write_markdown(path: Path, result: dict) -> None:
     loop = result.get("loop")
     if loop:
         lines += [
-            "## The whole loop over the sample recording (real YOLO11n-pose)",
+            "## Throughput: the bare network against the whole loop, on the same frames",
+            "",
+            f"The sample recording's frames (640x480): the network alone on the decoded "
+            "frames, back to back; the whole loop in lockstep (it reads and decodes each "
+            "frame, runs the front end and the smoother), pipelined (`online.pipeline: "
+            "true`, the default) and serial. The three in interleaved rounds of 50 frames "
+            "(6 rounds, the order rotating), frames over time summed over the rounds; one "
+            "backend after the other, in one run.",
+            "",
+            "| backend | network alone fps | loop pipelined fps | ratio | loop serial fps | ratio |",
+            "|---|---:|---:|---:|---:|---:|",
+        ]
+        for r in loop.get("throughput", []):
+            lines.append(
+                f"| {r['backend']} | {r['network_fps']:.2f} | {r['pipelined_fps']:.2f} | "
+                f"{r['pipelined_ratio']:.3f}x | {r['serial_fps']:.2f} | {r['serial_ratio']:.3f}x |"
+            )
+        lines += [
+            "",
+            "## The whole loop over the sample recording (real YOLO11n-pose, default config)",
             "",
             f"Recording: {loop['recording']['frames']} frames at {loop['recording']['rate_hz']} Hz.",
             "",
@@ -313,6 +422,9 @@ def main() -> int:
         "--device", default="cpu", help="cpu, cuda, cuda:0 (the pose network's device)"
     )
     parser.add_argument("--only", choices=("loop", "soak"), default=None)
+    parser.add_argument(
+        "--config", default=None, help="config of the loop part (default: default.yaml)"
+    )
     parser.add_argument("--minutes", type=int, default=60, help="soak length in simulated minutes")
     parser.add_argument("--seconds", type=float, default=10.0, help="sample recording length")
     parser.add_argument("--out-dir", type=Path, default=Path(__file__).resolve().parent / "results")
@@ -328,7 +440,7 @@ def main() -> int:
         "load_average_start": os.getloadavg(),
     }
     if args.only in (None, "loop"):
-        result["loop"] = bench_loop(device, args.seconds)
+        result["loop"] = bench_loop(device, args.seconds, args.config)
     if args.only in (None, "soak"):
         result["soak"] = bench_soak(args.minutes)
     result["load_average_end"] = os.getloadavg()

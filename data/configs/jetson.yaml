@@ -2,8 +2,9 @@
 # TensorRT FP16 engine on the GPU, a D435i at 640x480 @ 30 Hz, the fixed-lag smoother.
 # Built on default.yaml: its guards (chi-square gate with lock-out recovery, the keypoint
 # cross-check) and everything else stay on; only what differs on the Jetson is set here.
-# Export the engine on the device first (docs/jetson.md):
-#   yolo export model=yolo11n-pose.pt format=engine half=True imgsz=640 device=0
+# Export the engine on the device first (docs/jetson.md; scripts/jetson_bench.sh does it
+# and runs the online benchmark):
+#   cbgraph export --format engine --half --imgsz 640 --device 0 --output .
 # and run from the directory holding it (or give an absolute path under pose.weights):
 #   cbgraph online --source realsense --config jetson
 extends: default
