@@ -113,6 +113,7 @@ class EstimatorStats:
     ego_implausible: int = 0  # of those, a velocity given but beyond MAX_EGO_MPS
     keypoint_rejected: int = 0  # keypoints dropped by `keypoint_check` (depth disagreed)
     keypoint_foreshortened: int = 0  # of those, for the torso's tilt (`max_width_ratio`)
+    keypoint_derivative_rejected: int = 0  # keypoints dropped by `keypoint_derivative`
     gate_recoveries: int = 0  # lock-outs ended by the gate's recovery (`gate.recover`)
     smoothed_skipped: int = 0  # smoother frames never reported as smoothed (see above)
     incredible_states: int = 0  # tracks forgotten for a state that left `credible`
@@ -237,6 +238,7 @@ class MeasurementGuard:
         check = config.keypoint_check
         self._depth_history = DepthHistory(check) if check.enabled else None
         self._dropping = False  # the last judged keypoint was dropped
+        self._last_keypoint: tuple[int, float, float] | None = None  # (t_ns, kp, sigma)
 
     def admit(self, t_ns: int) -> float | None:
         if isinstance(t_ns, bool) or not isinstance(t_ns, int):
@@ -303,6 +305,13 @@ class MeasurementGuard:
             if depth_m is not None:
                 self.stats.invalid_depths += 1
             depth_m = None
+        if (
+            keypoint_m is not None
+            and kp_sigma is not None
+            and self._derivative_rejected(measurement.t_ns, keypoint_m, kp_sigma)
+        ):
+            self.stats.keypoint_derivative_rejected += 1
+            keypoint_m, kp_sigma = None, None
         tilted = _tilted(measurement, cfg.keypoint_check.max_width_ratio)
         if self._depth_history is not None and keypoint_m is not None and tilted:
             self.stats.keypoint_rejected += 1
@@ -321,6 +330,26 @@ class MeasurementGuard:
                 keypoint_m, kp_sigma = None, None
         upright = not _tilted(measurement, cfg.scale.teach_max_width_ratio)
         return Readings(keypoint_m, kp_sigma, depth_m, d_sigma, upright)
+
+    def _derivative_rejected(self, t_ns: int, keypoint_m: float, sigma_m: float) -> bool:
+        """Algorithm 1's S-H derivative filter (`keypoint_derivative`): whether the keypoint
+        moved away from the last one let through faster than `max_rate_mps` allows, its
+        noise allowance added."""
+        cfg = self.config.keypoint_derivative
+        if not cfg.enabled:
+            return False
+        last = self._last_keypoint
+        if last is not None:
+            t_ref, kp_ref, sigma_ref = last
+            dt_s = (t_ns - t_ref) * 1e-9
+            if dt_s <= cfg.reset_s:
+                allowed = cfg.max_rate_mps * dt_s
+                if cfg.k_sigma > 0:
+                    allowed += cfg.k_sigma * math.hypot(sigma_m, sigma_ref)
+                if abs(keypoint_m - kp_ref) > allowed:
+                    return True
+        self._last_keypoint = (t_ns, keypoint_m, sigma_m)
+        return False
 
     def _keypoint_rejected(
         self,
@@ -371,6 +400,7 @@ class MeasurementGuard:
         if self._depth_history is not None:
             self._depth_history.clear()
         self._dropping = False
+        self._last_keypoint = None
 
 
 def _plausible_reading(value_m: float | None) -> bool:

@@ -101,6 +101,42 @@ class KeypointNoiseConfig:
 
 
 @dataclass(frozen=True)
+class KeypointDerivativeConfig:
+    """The paper's Algorithm 1 outlier filter on the keypoint branch: "the calculated S-H
+    distance value is filtered by comparing its derivative to the threshold value that
+    represents the derivative of the change when the person moves towards the camera
+    sensor" (docs/paper-mapping.md). In `MeasurementGuard.readings`, before the estimator.
+
+    A keypoint distance kp at t is dropped (`stats.keypoint_derivative_rejected`) when
+    |kp - kp_ref| > max_rate_mps * (t - t_ref) + k_sigma * sqrt(sigma_kp^2 + sigma_ref^2),
+    kp_ref being the last keypoint the filter let through (at t_ref, with sigma_ref). The
+    paper's wording is the first term alone (`k_sigma: 0`): a derivative beyond the fastest
+    approach. The second allows for the keypoint's own noise between two frames, which at
+    30 Hz and 5 m alone is a derivative of several m/s. The tolerance grows with the time
+    since the last accepted keypoint, so a lasting change (a real stop, a new posture) is
+    let through after |change| / max_rate_mps seconds. Nothing accepted within `reset_s`:
+    the next keypoint starts afresh.
+    """
+
+    enabled: bool = False
+    max_rate_mps: float = bounded(3.0, gt=0, le=1e3)
+    k_sigma: float = bounded(0.0, ge=0, le=1e3)
+    reset_s: float = bounded(1.0, gt=0, le=3600)
+
+    def __post_init__(self) -> None:
+        for name in ("max_rate_mps", "reset_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(
+                    f"keypoint_derivative.{name} must be a positive number, got {value}"
+                )
+        if not (math.isfinite(self.k_sigma) and self.k_sigma >= 0):
+            raise ValueError(
+                f"keypoint_derivative.k_sigma must be a number >= 0, got {self.k_sigma}"
+            )
+
+
+@dataclass(frozen=True)
 class KeypointCheckConfig:
     """Beyond the paper: the keypoint distance cross-checked against the depth reading
     (docs/paper-mapping.md, "Beyond the paper"), in `MeasurementGuard.readings`.
@@ -281,6 +317,7 @@ class EstimatorConfig:
         the state is then the person's own (docs/scale-and-ego.md).
     keypoint_check: the keypoint cross-checked against a self-consistent depth reading
         (off by default: the paper has no such check).
+    keypoint_derivative: Algorithm 1's derivative filter on the keypoint (off by default).
     """
 
     kind: str = "smoother"
@@ -293,6 +330,7 @@ class EstimatorConfig:
     scale: ScaleConfig = field(default_factory=ScaleConfig)
     use_ego_velocity: bool = False
     keypoint_check: KeypointCheckConfig = field(default_factory=KeypointCheckConfig)
+    keypoint_derivative: KeypointDerivativeConfig = field(default_factory=KeypointDerivativeConfig)
 
     def __post_init__(self) -> None:
         if not math.isfinite(self.smoother.lag_s) or self.smoother.lag_s <= 0:

@@ -26,6 +26,10 @@ estimator:
     hold_s: 2.0                    # no depth this frame: the newest consistent one judges
     release_k_sigma: 1.5           # after a drop, drop again beyond this (hysteresis)
     max_width_ratio: 1.0           # shoulder width / S-H length beyond this: torso tilted, drop
+  keypoint_derivative:             # Algorithm 1's S-H derivative filter (its effect: bench/results/sh-filter/)
+    enabled: false
+    max_rate_mps: 3.0
+    k_sigma: 3.0
   depth_noise:
     kind: d435i
     subpixel_px: 0.08

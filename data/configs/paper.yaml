@@ -13,6 +13,10 @@ estimator:
     recover: false       # beyond the paper (chi2 only): off, as published
   keypoint_check:
     enabled: false       # beyond the paper: off, as published
+  keypoint_derivative:   # Algorithm 1's S-H derivative filter (off: the baseline rule chose without it; its effect: bench/results/sh-filter/)
+    enabled: false
+    max_rate_mps: 3.0
+    k_sigma: 0.0         # as the paper words it: the derivative alone
   depth_noise:
     kind: paper
     paper_variance_m2: 0.018

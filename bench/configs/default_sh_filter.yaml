@@ -1,0 +1,9 @@
+# default.yaml with Algorithm 1's S-H derivative filter, with a 3-sigma noise allowance.
+# For measuring the filter's effect:
+#   python bench/held_out.py --development --config bench/configs/default_sh_filter.yaml
+extends: default
+estimator:
+  keypoint_derivative:
+    enabled: true
+    max_rate_mps: 3.0
+    k_sigma: 3.0
