@@ -58,6 +58,7 @@ from estimators.config import (  # noqa: E402
     EkfVariant,
     EstimatorConfig,
     GateKind,
+    KeypointDerivativeConfig,
     OnGatedDepth,
 )
 from estimators.noise import depth_sigma_m  # noqa: E402
@@ -170,17 +171,30 @@ class Pool:
         return np.concatenate(getattr(self, name))
 
 
+# Algorithm 1's S-H derivative filter as the paper words it (a derivative beyond the
+# fastest approach, no noise allowance): one more reading of the paper for the rule.
+PAPER_SH_FILTER = KeypointDerivativeConfig(enabled=True, max_rate_mps=3.0, k_sigma=0.0)
+
+
 def baseline_candidates(paper: EstimatorConfig) -> dict[str, EstimatorConfig]:
-    """Every reading of the paper's EKF that the rule considers: variant x on_gated_depth,
-    Algorithm 2's gate, everything else as paper.yaml."""
+    """Every reading of the paper's EKF that the rule considers: variant x on_gated_depth x
+    Algorithm 1's S-H derivative filter off / on, Algorithm 2's gate, everything else as
+    paper.yaml. Without the filter first (a tie goes to it)."""
     out = {}
-    for variant in VARIANTS:
-        for on_gated in ON_GATED:
-            out[f"{variant} / {on_gated}"] = replace(
-                paper,
-                ekf=replace(paper.ekf, variant=variant, on_gated_depth=on_gated),
-                gate=replace(paper.gate, kind="paper"),
-            )
+    for with_filter in (False, True):
+        for variant in VARIANTS:
+            for on_gated in ON_GATED:
+                label = f"{variant} / {on_gated}" + (" / S-H filter" if with_filter else "")
+                out[label] = replace(
+                    paper,
+                    ekf=replace(paper.ekf, variant=variant, on_gated_depth=on_gated),
+                    gate=replace(paper.gate, kind="paper"),
+                    keypoint_derivative=(
+                        PAPER_SH_FILTER
+                        if with_filter
+                        else replace(paper.keypoint_derivative, enabled=False)
+                    ),
+                )
     return out
 
 
@@ -208,20 +222,22 @@ def select_baseline(max_duration_s: float | None) -> tuple[str, dict[str, list[f
     # min() keeps the first of equal values: the order of EkfVariant, then skip first.
     chosen = min(candidates, key=lambda label: float(np.mean(rmse[label])))
     c = candidates[chosen]
-    shipped = (paper.ekf.variant, paper.ekf.on_gated_depth, paper.gate.kind) == (
-        c.ekf.variant,
-        c.ekf.on_gated_depth,
-        "paper",
-    )
+    shipped = (
+        paper.ekf.variant,
+        paper.ekf.on_gated_depth,
+        paper.gate.kind,
+        paper.keypoint_derivative.enabled,
+    ) == (c.ekf.variant, c.ekf.on_gated_depth, "paper", c.keypoint_derivative.enabled)
     return chosen, rmse, shipped
 
 
 def selection_section(chosen: str, rmse: dict[str, list[float]], shipped: bool) -> list[str]:
     lines = [
-        "## The baseline: which reading of the paper's EKF is \"paper EKF\"",
+        '## The baseline: which reading of the paper\'s EKF is "paper EKF"',
         "",
         "Chosen by the rule of docs/paper-mapping.md (written before these numbers): every",
-        "`ekf.variant` x `ekf.on_gated_depth` with Algorithm 2's gate and paper.yaml's",
+        "`ekf.variant` x `ekf.on_gated_depth` x Algorithm 1's S-H derivative filter off / on",
+        "(as the paper words it) with Algorithm 2's gate and paper.yaml's",
         "constants, on the paper's three indoor scenarios with the selection seeds "
         f"{', '.join(map(str, SELECTION_SEEDS))}",
         "(used by no other table); the lowest mean online RMSE wins. RMSE [cm]:",
@@ -364,7 +380,9 @@ def report(
     # The strongest EKF reading, chosen once over every scenario (mean of per-scenario RMSE),
     # so that the smoother is also measured against the best the paper's filter can do.
     ekf_labels = [label for label in labels if label.startswith("ekf ")]
-    best_ekf = min(ekf_labels, key=lambda lab: float(np.mean([stats(s, lab).rmse_m for s in scenarios])))
+    best_ekf = min(
+        ekf_labels, key=lambda lab: float(np.mean([stats(s, lab).rmse_m for s in scenarios]))
+    )
     rows = []
     for s in scenarios:
         p_ekf = pools[(s, PAPER_EKF)]
@@ -614,7 +632,10 @@ def report(
     lines += ["## Plots", ""] + [
         f"- `accuracy_{s}.png`: seed {seeds[0]}, distance and error against time" for s in scenarios
     ]
-    lines += ["", "What these numbers mean, and where the smoother falls short: docs/simulation.md, Results."]
+    lines += [
+        "",
+        "What these numbers mean, and where the smoother falls short: docs/simulation.md, Results.",
+    ]
     return "\n".join(lines) + "\n"
 
 
