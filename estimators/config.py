@@ -100,6 +100,22 @@ class KeypointNoiseConfig:
     floor_m: float = bounded(0.05, gt=0, le=100)
 
 
+def _require_positive(config: object, section: str, names: tuple[str, ...]) -> None:
+    """`ValueError` naming `section.name` for the first of `names` not a finite number > 0."""
+    for name in names:
+        value = getattr(config, name)
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{section}.{name} must be a positive number, got {value}")
+
+
+def _require_non_negative(config: object, section: str, names: tuple[str, ...]) -> None:
+    """`ValueError` naming `section.name` for the first of `names` not a finite number >= 0."""
+    for name in names:
+        value = getattr(config, name)
+        if not (math.isfinite(value) and value >= 0):
+            raise ValueError(f"{section}.{name} must be a number >= 0, got {value}")
+
+
 @dataclass(frozen=True)
 class KeypointDerivativeConfig:
     """The paper's Algorithm 1 outlier filter on the keypoint branch: "the calculated S-H
@@ -124,16 +140,8 @@ class KeypointDerivativeConfig:
     reset_s: float = bounded(1.0, gt=0, le=3600)
 
     def __post_init__(self) -> None:
-        for name in ("max_rate_mps", "reset_s"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(
-                    f"keypoint_derivative.{name} must be a positive number, got {value}"
-                )
-        if not (math.isfinite(self.k_sigma) and self.k_sigma >= 0):
-            raise ValueError(
-                f"keypoint_derivative.k_sigma must be a number >= 0, got {self.k_sigma}"
-            )
+        _require_positive(self, "keypoint_derivative", ("max_rate_mps", "reset_s"))
+        _require_non_negative(self, "keypoint_derivative", ("k_sigma",))
 
 
 @dataclass(frozen=True)
@@ -178,22 +186,14 @@ class KeypointCheckConfig:
     max_width_ratio: float = bounded(0.0, ge=0, le=100)
 
     def __post_init__(self) -> None:
-        for name in ("k_sigma", "history_s"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"keypoint_check.{name} must be a positive number, got {value}")
+        _require_positive(self, "keypoint_check", ("k_sigma", "history_s"))
         rel = self.release_k_sigma
         if not (math.isfinite(rel) and 0 < rel <= self.k_sigma):
             raise ValueError(
                 "keypoint_check.release_k_sigma must be in (0, k_sigma "
                 f"({self.k_sigma})], got {rel}"
             )
-        if not (math.isfinite(self.hold_s) and self.hold_s >= 0):
-            raise ValueError(f"keypoint_check.hold_s must be a number >= 0, got {self.hold_s}")
-        if not (math.isfinite(self.max_rate_mps) and self.max_rate_mps >= 0):
-            raise ValueError(
-                f"keypoint_check.max_rate_mps must be a number >= 0, got {self.max_rate_mps}"
-            )
+        _require_non_negative(self, "keypoint_check", ("hold_s", "max_rate_mps"))
         if isinstance(self.history, bool) or self.history < 1:
             raise ValueError(f"keypoint_check.history must be an integer >= 1, got {self.history}")
         if isinstance(self.min_agree, bool) or not 1 <= self.min_agree <= self.history:

@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from cbgraph.frontend.backends import EXPORT_FORMATS
+
 __all__ = ["register", "run"]
 
 
@@ -19,7 +21,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "engine needs TensorRT and a CUDA GPU (docs/jetson.md).",
     )
     p.add_argument("--weights", type=Path, default=None, metavar="W", help="a .pt checkpoint")
-    p.add_argument("--format", choices=("openvino", "onnx", "engine"), required=True)
+    p.add_argument("--format", choices=EXPORT_FORMATS, required=True)
     p.add_argument("--imgsz", type=int, default=640, metavar="N", help="input size (640)")
     p.add_argument("--half", action="store_true", help="FP16 weights")
     p.add_argument("--int8", action="store_true", help="INT8 quantisation (needs nncf/TRT)")

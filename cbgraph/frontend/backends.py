@@ -31,7 +31,6 @@ from cbgraph.frontend.errors import InputError
 from cbgraph.sources.errors import DependencyMissingError
 
 __all__ = [
-    "BACKENDS",
     "EXPORT_FORMATS",
     "Backend",
     "ExportFormat",
@@ -39,13 +38,11 @@ __all__ = [
     "cached_export",
     "choose_backend",
     "export_model",
-    "is_exported",
     "openvino_folder",
     "runtime_of",
 ]
 
 Backend = Literal["auto", "torch", "openvino"]
-BACKENDS: tuple[Backend, ...] = ("auto", "torch", "openvino")
 ExportFormat = Literal["openvino", "onnx", "engine"]
 EXPORT_FORMATS: tuple[ExportFormat, ...] = ("openvino", "onnx", "engine")
 
@@ -108,11 +105,6 @@ def openvino_folder(path: Path) -> Path | None:
     if len(xmls) != 1 or not xmls[0].with_suffix(".bin").is_file():
         return None
     return folder
-
-
-def is_exported(path: Path) -> bool:
-    """Whether `path` is an exported model (not a torch checkpoint)."""
-    return runtime_of(path) != "torch"
 
 
 def runtime_of(path: Path) -> Literal["torch", "openvino", "onnx", "engine"]:

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
+from cbgraph.frontend.backends import Backend
 from cbgraph.frontend.monocular import MonocularConfig
 from cbgraph.frontend.shline import DepthStatistic, OnPartial
 from estimators.bounds import bounded
@@ -48,7 +49,7 @@ class PoseConfig:
     """
 
     weights: Path | None = None
-    backend: Literal["auto", "torch", "openvino"] = "auto"
+    backend: Backend = "auto"
     device: str = "cpu"
     half: bool = False
     imgsz: int = bounded(640, ge=32, le=4096)
