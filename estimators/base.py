@@ -115,20 +115,25 @@ class EstimatorStats:
     keypoint_foreshortened: int = 0  # of those, for the torso's tilt (`max_width_ratio`)
     keypoint_derivative_rejected: int = 0  # keypoints dropped by `keypoint_derivative`
     gate_recoveries: int = 0  # lock-outs ended by the gate's recovery (`gate.recover`)
+    jump_restarts: int = 0  # tracks started anew on a jump of both sensors (`gate.restart_after`)
     smoothed_skipped: int = 0  # smoother frames never reported as smoothed (see above)
     incredible_states: int = 0  # tracks forgotten for a state that left `credible`
 
 
 class Readings(NamedTuple):
     """The usable readings of one measurement with their sigmas (metres); None = missing.
-    `upright`: False when the shoulder width says the torso is tilted beyond
-    `scale.teach_max_width_ratio` (the frame may not teach the person's scale)."""
+    `teaches`: False when this frame may not teach the person's scale: the shoulder width
+    says the torso is tilted beyond `scale.teach_max_width_ratio`, or (`keypoint_check` on)
+    the depth reading is not one its history vouches for, so the keypoint went unjudged (a
+    track's first frames, a depth spike). One unjudged frame whose keypoint read 3.5x the
+    depth taught a scale of 0.86 that no later reading beyond `teach_max_depth_m` could
+    undo: the estimate sat 0.3 m off two agreeing sensors for good."""
 
     keypoint_m: float | None
     keypoint_sigma_m: float | None
     depth_m: float | None
     depth_sigma_m: float | None
-    upright: bool = True
+    teaches: bool = True
 
 
 def _tilted(measurement: Measurement, max_width_ratio: float) -> bool:
@@ -317,6 +322,7 @@ class MeasurementGuard:
             self.stats.keypoint_rejected += 1
             self.stats.keypoint_foreshortened += 1
             keypoint_m, kp_sigma = None, None
+        depth_trusted = True  # the keypoint check off: no history to judge by
         if self._depth_history is not None:
             check_m, check_sigma = keypoint_m, kp_sigma
             if keypoint_scale is not None and keypoint_m is not None and kp_sigma is not None:
@@ -325,11 +331,14 @@ class MeasurementGuard:
                 scale, scale_sigma = keypoint_scale
                 check_m = scale * keypoint_m
                 check_sigma = math.hypot(scale * kp_sigma, keypoint_m * scale_sigma)
-            if self._keypoint_rejected(measurement.t_ns, check_m, check_sigma, depth_m, d_sigma):
+            rejected, depth_trusted = self._keypoint_rejected(
+                measurement.t_ns, check_m, check_sigma, depth_m, d_sigma
+            )
+            if rejected:
                 self.stats.keypoint_rejected += 1
                 keypoint_m, kp_sigma = None, None
-        upright = not _tilted(measurement, cfg.scale.teach_max_width_ratio)
-        return Readings(keypoint_m, kp_sigma, depth_m, d_sigma, upright)
+        teaches = depth_trusted and not _tilted(measurement, cfg.scale.teach_max_width_ratio)
+        return Readings(keypoint_m, kp_sigma, depth_m, d_sigma, teaches)
 
     def _derivative_rejected(self, t_ns: int, keypoint_m: float, sigma_m: float) -> bool:
         """Algorithm 1's S-H derivative filter (`keypoint_derivative`): whether the keypoint
@@ -358,9 +367,10 @@ class MeasurementGuard:
         kp_sigma: float | None,
         depth_m: float | None,
         d_sigma: float | None,
-    ) -> bool:
-        """Update the depth history and say whether the keypoint disagrees with a trusted
-        depth: this frame's, if consistent with its history, else (no depth this frame) the
+    ) -> tuple[bool, bool]:
+        """Update the depth history and say (rejected, trusted): whether the keypoint
+        disagrees with a trusted depth, and whether this frame's depth is one (consistent
+        with its history). The trusted depth is this frame's, else (no depth this frame) the
         newest consistent one within `hold_s`, its tolerance widened by the motion since."""
         history = self._depth_history
         assert history is not None
@@ -369,7 +379,7 @@ class MeasurementGuard:
             consistent = history.consistent(t_ns, depth_m, d_sigma)
             history.add(t_ns, depth_m, d_sigma)
             if not consistent:
-                return False
+                return False, False
             history.mark_consistent(t_ns, depth_m, d_sigma)
             reference_m, sigma_m, widening_m = depth_m, d_sigma, 0.0
         else:
@@ -379,10 +389,11 @@ class MeasurementGuard:
                 # until a trusted depth reading clears it. Lying down beyond the depth's
                 # range, the keypoint reads 3-10x too far for as long as the person lies;
                 # taking it back after `hold_s` drove the estimate to 40-50 m.
-                return self._dropping and keypoint_m is not None
+                return self._dropping and keypoint_m is not None, False
             reference_m, sigma_m, widening_m = reference
+        trusted = depth_m is not None
         if keypoint_m is None or kp_sigma is None:
-            return False
+            return False, trusted
         if self._dropping:
             # Hysteresis: the keypoint's error is a slow bias (posture, lean, size), so one
             # just inside k sigma right after one outside is most likely still biased.
@@ -391,7 +402,7 @@ class MeasurementGuard:
         # sigma when their errors are independent; plus how far the person can have moved.
         tolerance_m = k * math.sqrt(kp_sigma * kp_sigma + sigma_m * sigma_m) + widening_m
         self._dropping = abs(keypoint_m - reference_m) > tolerance_m
-        return self._dropping
+        return self._dropping, trusted
 
     def reset(self, *, keep_stamp: bool = False) -> None:
         """Forget the depth history and, unless `keep_stamp`, the last admitted stamp."""

@@ -44,6 +44,10 @@ class GateConfig:
         with each other (every one within `recover_tolerance_sigma` innovation sigmas of
         the straight line fitted through them), the gate accepts again and keeps accepting
         readings on that line until the inner gate accepts one of its own.
+    restart_after: beyond the paper (0: off): after this many frames in a row whose depth
+        the gate rejected while the keypoint agrees with that depth and not with the
+        prediction (both within / beyond sqrt(`chi2_threshold`) combined sigmas), the
+        track starts anew from the readings (`gates.JumpWatch`, `stats.jump_restarts`).
     """
 
     kind: GateKind = "chi2"
@@ -53,6 +57,7 @@ class GateConfig:
     recover: bool = False
     recover_after: int = bounded(10, ge=3, le=100_000)  # frames: 1/3 s at 30 Hz
     recover_tolerance_sigma: float = bounded(3.0, gt=0, le=1e3)
+    restart_after: int = bounded(0, ge=0, le=100_000)  # frames; 0: off
 
     def __post_init__(self) -> None:
         if isinstance(self.recover_after, bool) or self.recover_after < 3:

@@ -65,7 +65,7 @@ from estimators.base import (
     dropped_estimate,
 )
 from estimators.config import EkfVariant, EstimatorConfig
-from estimators.gates import Gate, make_gate
+from estimators.gates import Gate, JumpWatch, make_gate
 from estimators.records import Estimate, Measurement
 from estimators.scale import (
     EgoInput,
@@ -115,6 +115,7 @@ class PaperEkf:
         self.stats = EstimatorStats()
         self._guard = MeasurementGuard(readings_config(config), self.stats)
         self._gate: Gate = make_gate(config.gate, self.stats)
+        self._jump = JumpWatch(config.gate)
         self._variant = config.ekf.variant
         self._scaled = config.scale.enabled
         if self._scaled and self._variant != "keypoint_measurement":
@@ -202,6 +203,7 @@ class PaperEkf:
         input's history are kept)."""
         self._last_reading_t_ns = None
         self._gate.reset()
+        self._jump.reset()
         self._state = None
         self._state3 = None
         self._previous_keypoint_m = None
@@ -306,7 +308,10 @@ class PaperEkf:
                     s, depth_used = corrected, True
             else:
                 depth_gated = True
-                self.stats.depth_gated += 1
+        if self._jumped(r, depth_gated, (r.keypoint_m, r.keypoint_sigma_m), s.p, s.Ppp):
+            self._restart(t_ns)
+            return self._initialise(t_ns, r)
+        self.stats.depth_gated += depth_gated
 
         # Algorithm 2's "use only keypoint-based S-H" for a flagged reading (selectable);
         # keypoint_measurement applies the keypoint below in any case.
@@ -362,6 +367,30 @@ class PaperEkf:
             False,
         )
 
+    def _jumped(
+        self,
+        r: Readings,
+        depth_gated: bool,
+        keypoint: tuple[float | None, float | None],
+        p_m: float,
+        var_p_m2: float,
+    ) -> bool:
+        """`JumpWatch.jumped` on this frame: its depth if gated, the (calibrated) keypoint
+        (`keypoint`: (metres, sigma), None where missing) and the prediction."""
+        gated = None
+        if depth_gated and r.depth_m is not None and r.depth_sigma_m is not None:
+            gated = (r.depth_m, r.depth_sigma_m)
+        kp, kp_sigma = keypoint
+        calibrated = None if kp is None or kp_sigma is None else (kp, kp_sigma)
+        return self._jump.jumped(gated, calibrated, (p_m, var_p_m2))
+
+    def _restart(self, t_ns: int) -> None:
+        """Both sensors jumped (`gate.restart_after`): the track starts anew from this
+        frame's readings (the scale, with `scale.enabled`, from its prior)."""
+        self.stats.jump_restarts += 1
+        self._forget_track()
+        self._last_reading_t_ns = t_ns
+
     # --- the three-state filter [p, v, s] (`scale.enabled`) ---------------------------------
 
     def _reset_scale(self) -> None:
@@ -386,7 +415,7 @@ class PaperEkf:
                 x = _State3(r.depth_m, 0.0, s0, P0_pp, 0.0, 0.0, P0_vv, 0.0, var_s0)
                 self._gate.accept(t_ns, r.depth_m, 0.0, P0_pp + _square(r.depth_sigma_m))
                 depth_used = True
-                teach = teaches_scale(scale_cfg, r.depth_m, r.upright)
+                teach = teaches_scale(scale_cfg, r.depth_m, r.teaches)
             elif r.keypoint_m is not None:
                 kp = r.keypoint_m
                 # p0 = s0 kp: Var p0 = P0_pp + kp^2 Var s, Cov(p0, s) = kp Var s.
@@ -415,7 +444,7 @@ class PaperEkf:
                 R = _square(r.depth_sigma_m)
                 y = r.depth_m - x.p
                 if self._gate.accept(t_ns, r.depth_m, y, x.Ppp + R):
-                    teach = teaches_scale(scale_cfg, r.depth_m, r.upright)
+                    teach = teaches_scale(scale_cfg, r.depth_m, r.teaches)
                     corrected = _correct3(x, 1.0, 0.0, y, R, freeze_scale=not teach)
                     if corrected is None:
                         self.stats.invalid_depths += 1
@@ -424,7 +453,15 @@ class PaperEkf:
                         x, depth_used = corrected, True
                 else:
                     depth_gated = True
-                    self.stats.depth_gated += 1
+            keypoint: tuple[float | None, float | None] = (None, None)
+            if r.keypoint_m is not None and r.keypoint_sigma_m is not None:
+                # The calibrated s kp and its sigma, as the guard's cross-check judges it.
+                sigma = math.hypot(x.s * r.keypoint_sigma_m, r.keypoint_m * math.sqrt(x.Pss))
+                keypoint = (x.s * r.keypoint_m, sigma)
+            if self._jumped(r, depth_gated, keypoint, x.p, x.Ppp):
+                self._restart(t_ns)
+                return self._update_scaled(t_ns, None, r, travel_m)
+            self.stats.depth_gated += depth_gated
         if r.keypoint_m is not None and r.keypoint_sigma_m is not None:
             # h(x) = p / s linearised at the current x (after the depth correction).
             dh_dp, dh_ds = keypoint_jacobian(x.p, x.s)

@@ -235,6 +235,51 @@ def _on_line(track: deque[_Sample], sample: _Sample, tolerance_sigma: float) -> 
     return abs(d - (a + b * (t - t0) * 1e-9)) <= tolerance_sigma * math.sqrt(S)
 
 
+class JumpWatch:
+    """Both sensors moved together, away from the estimate (`gate.restart_after`).
+
+    A frame counts when the gate rejected its depth reading while the keypoint (calibrated
+    by the scale where one is estimated) agrees with that reading, |kp - d| <= k
+    sqrt(sigma_kp^2 + sigma_d^2), and not with the prediction, |kp - p^-| > k
+    sqrt(P^- + sigma_kp^2), k = sqrt(`chi2_threshold`). A person cannot do that between
+    frames; a target swap the tracker kept one id through, or an estimate started from a bad
+    frame, can. After `restart_after` such frames in a row, `jumped` says so and the
+    estimator starts its track anew from the readings rather than fitting a rate through
+    the jump: the smoother, its window still holding the old readings, rang for two
+    seconds after a 3.7 -> 9.0 m step of both sensors (a rate of up to 19 m/s, 1.7 m past
+    9.0 m, its variance claiming 0.13 m). Any other frame starts the count again.
+    """
+
+    def __init__(self, config: GateConfig) -> None:
+        self.after = config.restart_after
+        self.k = math.sqrt(config.chi2_threshold)
+        self._count = 0
+
+    def jumped(
+        self,
+        depth: tuple[float, float] | None,
+        keypoint: tuple[float, float] | None,
+        predicted: tuple[float, float],
+    ) -> bool:
+        """This frame's gated (depth_m, sigma_m) (None: no depth, or the gate accepted it),
+        calibrated (keypoint_m, sigma_m) and predicted (p_m, variance_m2): True when the
+        count reaches `after` (the count starts again)."""
+        if self.after == 0 or depth is None or keypoint is None:
+            self._count = 0
+            return False
+        (d, sigma_d), (kp, sigma_kp), (p, var_p) = depth, keypoint, predicted
+        agrees = abs(kp - d) <= self.k * math.hypot(sigma_kp, sigma_d)
+        departs = abs(kp - p) > self.k * math.sqrt(var_p + sigma_kp * sigma_kp)
+        self._count = self._count + 1 if agrees and departs else 0
+        if self._count < self.after:
+            return False
+        self._count = 0
+        return True
+
+    def reset(self) -> None:
+        self._count = 0
+
+
 def make_gate(config: GateConfig, stats: EstimatorStats | None = None) -> Gate:
     """The gate the config names; `chi2` wrapped in `LockoutRecovery` with `config.recover`
     (recoveries counted in `stats.gate_recoveries` when `stats` is given)."""

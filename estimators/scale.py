@@ -49,10 +49,11 @@ def readings_config(config: EstimatorConfig) -> EstimatorConfig:
     )
 
 
-def teaches_scale(config: ScaleConfig, depth_used_m: float | None, upright: bool = True) -> bool:
+def teaches_scale(config: ScaleConfig, depth_used_m: float | None, teaches: bool = True) -> bool:
     """Whether this frame may change the scale: a used depth reading within the good range,
-    on a torso not seen tilted (`Readings.upright`)."""
-    return upright and depth_used_m is not None and depth_used_m <= config.teach_max_depth_m
+    on a frame the guard lets teach (`Readings.teaches`: torso not tilted, keypoint judged
+    against a depth its history vouches for)."""
+    return teaches and depth_used_m is not None and depth_used_m <= config.teach_max_depth_m
 
 
 class TargetWatch:

@@ -91,7 +91,7 @@ from estimators.base import (
     dropped_estimate,
 )
 from estimators.config import EstimatorConfig
-from estimators.gates import Gate, make_gate
+from estimators.gates import Gate, JumpWatch, make_gate
 from estimators.records import Estimate, Measurement, SmoothedEstimate
 from estimators.scale import (
     EgoInput,
@@ -334,6 +334,7 @@ class FixedLagSmoother:
         self._frame_ego_mps = 0.0
         self._guard = MeasurementGuard(readings_config(config), self.stats)
         self._gate: Gate = make_gate(config.gate, self.stats)
+        self._jump = JumpWatch(config.gate)
         self._mestimator = _mestimator(cfg.robust, cfg.robust_threshold)
         self._solver: gtsam.FixedLagSmoother | None = None
         self._window: deque[_Frame] = deque()
@@ -425,6 +426,7 @@ class FixedLagSmoother:
         if not keep_history:
             self._guard.reset(keep_stamp=True)
         self._gate.reset()
+        self._jump.reset()
         self._drop_window()
         self._reported_t_ns = None
         self._dropped_unreported.clear()
@@ -507,6 +509,7 @@ class FixedLagSmoother:
             return self._start3(t_ns, t_s, r, dt_s)
         self._drop_window()
         self._gate.reset()
+        self._jump.reset()
         if r.depth_m is not None and r.depth_sigma_m is not None:
             p0, sigma0 = r.depth_m, r.depth_sigma_m
             # Seed the gate's history (the paper gate needs the previous reading); the state
@@ -547,6 +550,7 @@ class FixedLagSmoother:
         target) or the scale carried over the gap (the same person), plus its random walk."""
         self._drop_window()
         self._gate.reset()
+        self._jump.reset()
         s0, var_s0 = self._scale_prior(dt_s)
         rate_sigma = self.config.smoother.initial_rate_sigma_mps
         depth = r.depth_m is not None and r.depth_sigma_m is not None
@@ -572,7 +576,7 @@ class FixedLagSmoother:
         )
         depth_var = self._add_depth(graph, key, r, x0)
         # x0 already holds the depth reading, so the keypoint is linearised there.
-        teach = depth and teaches_scale(self.config.scale, r.depth_m, r.upright)
+        teach = depth and teaches_scale(self.config.scale, r.depth_m, r.teaches)
         self._keypoint_invalid = False
         keypoint_row = self._add_keypoint3(graph, key, r, x0, P0, teach)
         self.stats.invalid_keypoints += self._keypoint_invalid
@@ -637,9 +641,18 @@ class FixedLagSmoother:
             innovation_m = r.depth_m - x_pred[0]  # y = z - H x^-
             innovation_variance_m2 = P_pred[0, 0] + r.depth_sigma_m * r.depth_sigma_m  # S
             accept_depth = self._gate.accept(t_ns, r.depth_m, innovation_m, innovation_variance_m2)
-            if not accept_depth:
-                depth_gated = True
-                self.stats.depth_gated += 1
+            depth_gated = not accept_depth
+        gated = None
+        if depth_gated and r.depth_m is not None and r.depth_sigma_m is not None:
+            gated = (r.depth_m, r.depth_sigma_m)
+        predicted = (float(x_pred[0]), float(P_pred[0, 0]))
+        if self._jump.jumped(gated, self._calibrated_keypoint(r, x_pred, P_pred), predicted):
+            # Both sensors left the estimate together: a new track from this frame's
+            # readings, and (`scale.reset: new_track`) the scale's prior, as for a new target.
+            self.stats.jump_restarts += 1
+            self._reset_scale = self._scaled and self.config.scale.reset == "new_track"
+            return self._start(t_ns, t_s, r, dt_s)
+        self.stats.depth_gated += depth_gated
 
         self._keypoint_invalid = False
         result = self._try_frame(t_ns, t_s, dt_s, r, x_pred, P_pred, accept_depth)
@@ -661,6 +674,19 @@ class FixedLagSmoother:
         self.stats.depth_used += depth_used
         self.stats.keypoint_used += keypoint_used
         return self._estimate(t_ns, depth_used, keypoint_used, depth_gated, smoothed)
+
+    def _calibrated_keypoint(
+        self, r: Readings, x_pred: Vector, P_pred: Matrix
+    ) -> tuple[float, float] | None:
+        """(s kp, sigma) of this frame's keypoint with the predicted scale (the guard's
+        first-order sigma), the keypoint itself without the scale; None without one."""
+        if r.keypoint_m is None or r.keypoint_sigma_m is None:
+            return None
+        if not self._scaled:
+            return r.keypoint_m, r.keypoint_sigma_m
+        scale, var_s = float(x_pred[2]), float(P_pred[2, 2])
+        sigma = math.hypot(scale * r.keypoint_sigma_m, r.keypoint_m * math.sqrt(max(var_s, 0.0)))
+        return scale * r.keypoint_m, sigma
 
     def _try_frame(
         self,
@@ -720,7 +746,7 @@ class FixedLagSmoother:
         if use_depth and r.depth_m is not None and r.depth_sigma_m is not None:
             depth_var = self._depth_variance(r.depth_m, r.depth_sigma_m, x_pred)
             teach = math.isfinite(depth_var) and teaches_scale(
-                self.config.scale, r.depth_m, r.upright
+                self.config.scale, r.depth_m, r.teaches
             )
             if teach:
                 self._add_depth(graph, key, r, x_pred)  # the robust factor on p

@@ -14,6 +14,10 @@ estimator:
     recover: true
     recover_after: 10              # frames (1/3 s at 30 Hz)
     recover_tolerance_sigma: 3.0
+    # Beyond the paper: when the gate rejects the depth while the keypoint agrees with it
+    # and not with the prediction for restart_after frames in a row (both sensors jumped:
+    # a swap under one track id, a bad first frame), the track starts anew from them.
+    restart_after: 3               # frames; 0: off
   # Beyond the paper: drop the keypoint for a frame when it disagrees with a depth reading
   # (|kp - d| > k_sigma combined sigmas) that agrees with the depth's own recent history.
   keypoint_check:

@@ -11,6 +11,7 @@ estimator:
     paper_factor: 1.25
     paper_window: 10
     recover: false       # beyond the paper (chi2 only): off, as published
+    restart_after: 0     # beyond the paper (a jump of both sensors restarts): off
   keypoint_check:
     enabled: false       # beyond the paper: off, as published
   keypoint_derivative:   # Algorithm 1's S-H derivative filter (off: the baseline rule chose without it; its effect: bench/results/sh-filter/)

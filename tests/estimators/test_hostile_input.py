@@ -12,7 +12,7 @@ import math
 import os
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from cbgraph.config import load_config
@@ -104,6 +104,31 @@ def _check(e: Estimate, m: Measurement) -> None:
         assert math.isfinite(s.variance_m2) and s.variance_m2 > 0.0, e
 
 
+def _scale_from_one_bad_frame() -> list[Measurement]:
+    """A fresh draw that failed (smoother, scale on): nothing for 17 frames, then one frame
+    whose keypoint read 3.5x its depth (3.67 m), then one refused at the same stamp. That
+    frame taught a scale of 0.86 that no reading beyond `teach_max_depth_m` could undo, and
+    the jump to 9.0 m made the smoother ring for two seconds: it ended 0.32 m short."""
+    t_ns = 10**12
+    out = []
+    for _ in range(18):
+        t_ns += FRAME_NS
+        out.append(Measurement(t_ns=t_ns))
+    out[-1] = Measurement(
+        t_ns=t_ns,
+        keypoint_m=12.754927613154146,
+        keypoint_sigma_m=1.5155298805486912,
+        depth_m=3.6675985384346057,
+        track_id=1,
+    )
+    out.append(
+        Measurement(
+            t_ns=t_ns, keypoint_m=1e3, keypoint_sigma_m=0.0, depth_m=1 / 3, depth_sigma_m=1e-300
+        )
+    )
+    return out
+
+
 CASES = [(kind, extended) for kind in sorted(REGISTRY) for extended in (False, True)]
 
 
@@ -116,6 +141,7 @@ CASES = [(kind, extended) for kind in sorted(REGISTRY) for extended in (False, T
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
 @given(stream=streams(), truth_m=st.floats(1.0, 9.0))
+@example(stream=_scale_from_one_bad_frame(), truth_m=9.0)
 def test_hostile_stream_gives_one_sane_row_each_then_recovers(
     kind: str, extended: bool, stream: list[Measurement], truth_m: float
 ) -> None:

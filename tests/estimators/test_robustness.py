@@ -24,7 +24,13 @@ from estimators.config import (
     KeypointNoiseConfig,
     ScaleConfig,
 )
-from estimators.gates import ChiSquareGate, LockoutRecovery, PaperDerivativeGate, make_gate
+from estimators.gates import (
+    ChiSquareGate,
+    JumpWatch,
+    LockoutRecovery,
+    PaperDerivativeGate,
+    make_gate,
+)
 from estimators.noise import depth_sigma_m
 from estimators.records import Measurement
 from estimators.registry import REGISTRY, create
@@ -138,7 +144,8 @@ def test_keypoint_check_hand_worked() -> None:
         (6.0, 5.0),
     ]
     for k, (kp, d) in enumerate(kept_both):
-        assert guard.readings(frame(k, kp, d)) == Readings(kp, SIGMA_KP, d, SIGMA_D)
+        # Unjudged, so neither may teach the person's scale (`Readings.teaches`).
+        assert guard.readings(frame(k, kp, d)) == Readings(kp, SIGMA_KP, d, SIGMA_D, False)
     # Frame 2: depth 5.0 agrees with 5.0 and 5.0 behind it: consistent; |6.0 - 5.0| = 1.0 >
     # 0.7225: the keypoint is dropped, the depth kept.
     assert guard.readings(frame(2, 6.0, 5.0)) == Readings(None, None, 5.0, SIGMA_D)
@@ -148,24 +155,25 @@ def test_keypoint_check_hand_worked() -> None:
     # Frame 4: a reflection spike, depth 8.0: the nearest history reading allows
     # 0.56921 + 0.3 = 0.869 m, |8 - 5| = 3: nothing agrees, the depth is not trusted, and a
     # good keypoint survives it; both go on to the estimator and its gate.
-    assert guard.readings(frame(4, 5.0, 8.0)) == Readings(5.0, SIGMA_KP, 8.0, SIGMA_D)
+    assert guard.readings(frame(4, 5.0, 8.0)) == Readings(5.0, SIGMA_KP, 8.0, SIGMA_D, False)
     assert stats.keypoint_rejected == 1
     # Frames 5-7 have no depth: the newest consistent depth (frame 3, 5.0 m) judges, with the
     # tolerance widened by 3 m/s times its age.
     # Frame 5, age 0.2 s: tolerance 0.7225 + 0.6 = 1.3225; |6.3 - 5.0| = 1.3: kept.
-    assert guard.readings(frame(5, 6.3, None)) == Readings(6.3, SIGMA_KP, None, None)
+    # A frame without depth teaches nothing either.
+    assert guard.readings(frame(5, 6.3, None)) == Readings(6.3, SIGMA_KP, None, None, False)
     # Frame 6, age 0.3 s: 0.7225 + 0.9 = 1.6225; |9.0 - 5.0| = 4.0: dropped.
-    assert guard.readings(frame(6, 9.0, None)) == Readings(None, None, None, None)
+    assert guard.readings(frame(6, 9.0, None)) == Readings(None, None, None, None, False)
     assert stats.keypoint_rejected == 2
     # Frame 9, age 0.6 s > hold_s 0.5 s: no depth left to judge by, and the keypoint was
     # found biased at frame 6: it stays dropped (lying down beyond the depth's range).
-    assert guard.readings(frame(9, 9.0, None)) == Readings(None, None, None, None)
+    assert guard.readings(frame(9, 9.0, None)) == Readings(None, None, None, None, False)
     assert stats.keypoint_rejected == 3
     # Frame 10: depth 5.0 agrees with frames 0-3 (8.0 at frame 4 does not: 4 of 5) and
     # judges |5.2 - 5.0| = 0.2 <= 0.7225: kept, and the keypoint is trusted again.
     assert guard.readings(frame(10, 5.2, 5.0)) == Readings(5.2, SIGMA_KP, 5.0, SIGMA_D)
     # Frame 16, age 0.6 s > hold_s: no judge, and nothing found it biased: kept.
-    assert guard.readings(frame(16, 9.0, None)) == Readings(9.0, SIGMA_KP, None, None)
+    assert guard.readings(frame(16, 9.0, None)) == Readings(9.0, SIGMA_KP, None, None, False)
     assert stats.keypoint_rejected == 3
 
 
@@ -191,8 +199,9 @@ def test_a_tilted_torso_drops_the_keypoint_whatever_the_depth() -> None:
     for k, width in enumerate((76.0, 100.0, None)):
         assert guard.readings(tilted(k, width, 5.0)).keypoint_m == 5.0
     # 101 px over 100 px: tilted beyond the ratio: dropped, with or without depth.
-    assert guard.readings(tilted(3, 101.0, 5.0)) == Readings(None, None, 5.0, SIGMA_D)
-    assert guard.readings(tilted(4, 220.0, None)) == Readings(None, None, None, None)
+    # The depth is trusted (`scale.teach_max_width_ratio` is 0, off, in this config).
+    assert guard.readings(tilted(3, 101.0, 5.0)) == Readings(None, None, 5.0, SIGMA_D, True)
+    assert guard.readings(tilted(4, 220.0, None)) == Readings(None, None, None, None, False)
     assert (stats.keypoint_foreshortened, stats.keypoint_rejected) == (2, 2)
     # Upright again (the last trusted depth, 5.0 m, agrees): kept at once; the tilt is
     # judged frame by frame.
@@ -576,3 +585,89 @@ def test_keypoint_check_keeps_the_estimate_on_the_depth(kind: str) -> None:
     assert estimator.stats.keypoint_rejected == 102
     assert max(abs(e.distance_m - 5.0) for e in estimates) < 0.1
     assert not any(e.keypoint_used for e in estimates[30:])
+
+
+# --- a jump of both sensors (`gate.restart_after`) --------------------------------------------
+
+
+def test_jump_watch_hand_worked() -> None:
+    # k = sqrt(9) = 3. Depth 9.0 (sigma 0.1), keypoint 9.2 (sigma 0.3): |0.2| <= 3 * 0.316.
+    # Prediction 3.7 (variance 0.01): |9.2 - 3.7| = 5.5 > 3 * sqrt(0.01 + 0.09) = 0.95.
+    watch = JumpWatch(GateConfig(kind="chi2", chi2_threshold=9.0, restart_after=3))
+    jump = ((9.0, 0.1), (9.2, 0.3), (3.7, 0.01))
+    assert [watch.jumped(*jump) for _ in range(7)] == [False, False, True] * 2 + [False]
+    watch.reset()
+    assert [watch.jumped(*jump) for _ in range(2)] == [False, False]
+    # The keypoint disagrees with the depth (|9.2 - 8.0| = 1.2 > 0.95): a depth outlier,
+    # not a jump, and the count starts again.
+    assert not watch.jumped((8.0, 0.1), (9.2, 0.3), (3.7, 0.01))
+    assert [watch.jumped(*jump) for _ in range(3)] == [False, False, True]
+    # The keypoint agrees with the prediction (|4.5 - 3.7| = 0.8 <= 3 * sqrt(0.01 + 0.09)).
+    watch.jumped(*jump)
+    assert not watch.jumped((4.6, 0.1), (4.5, 0.3), (3.7, 0.01))
+    assert not watch.jumped(*jump)
+    # No gated depth this frame, or no keypoint: the count starts again.
+    watch.jumped(*jump)
+    assert not watch.jumped(None, (9.2, 0.3), (3.7, 0.01))
+    assert not watch.jumped((9.0, 0.1), None, (3.7, 0.01))
+    assert [watch.jumped(*jump) for _ in range(3)] == [False, False, True]
+
+
+def test_jump_watch_off_never_fires() -> None:
+    watch = JumpWatch(GateConfig(kind="chi2"))  # restart_after 0 unless a config says so
+    assert not any(watch.jumped((9.0, 0.1), (9.0, 0.3), (3.7, 0.01)) for _ in range(100))
+
+
+def step_stream(after_m: float = 9.0) -> list[Measurement]:
+    """Both sensors at 3.67 m for 30 frames, then both at `after_m` for 60 (30 Hz, agreeing:
+    a swap under one track id)."""
+    return [
+        Measurement(
+            t_ns=(k + 1) * 33_333_333,
+            keypoint_m=3.67 if k < 30 else after_m,
+            depth_m=3.67 if k < 30 else after_m,
+            keypoint_sigma_m=0.3,
+            depth_sigma_m=0.05,
+            track_id=1,
+        )
+        for k in range(90)
+    ]
+
+
+def step_config(kind: str, restart_after: int) -> EstimatorConfig:
+    return EstimatorConfig(
+        kind=kind,
+        gate=GateConfig(kind="chi2", recover=True, restart_after=restart_after),
+        depth_noise=DepthNoiseConfig(kind="d435i"),
+        keypoint_noise=KeypointNoiseConfig(kind="proportional"),
+        ekf=EkfConfig(variant="keypoint_measurement"),
+        keypoint_check=KeypointCheckConfig(enabled=True),
+    )
+
+
+def test_a_jump_of_both_sensors_restarts_the_smoother_instead_of_ringing() -> None:
+    plain = create(step_config("smoother", 0))
+    without = [plain.update(m) for m in step_stream()]
+    # Without the restart the window, still holding the 3.67 m readings, rings: more than
+    # 1 m past 9.0 m at a rate above 10 m/s, its sigma a tenth of that error (14 sigma).
+    peak = max(without[30:], key=lambda e: e.distance_m)
+    assert peak.distance_m > 10.0 and peak.distance_m - 9.0 > 10 * math.sqrt(peak.variance_m2)
+    assert max(e.rate_mps for e in without[30:]) > 10.0
+    smoother = create(step_config("smoother", 3))
+    with_ = [smoother.update(m) for m in step_stream()]
+    # Frames 30-31 gated, the third restarts the track from its readings.
+    assert [e.depth_gated for e in with_[30:33]] == [True, True, False]
+    assert smoother.stats.jump_restarts == 1 and smoother.stats.depth_gated == 2
+    assert with_[32].distance_m == pytest.approx(9.0, abs=1e-6) and with_[32].rate_mps == 0.0
+    assert max(abs(e.distance_m - 9.0) for e in with_[32:]) < 0.01
+
+
+@pytest.mark.parametrize("kind", sorted(REGISTRY))
+def test_a_depth_step_the_keypoint_does_not_share_is_no_jump(kind: str) -> None:
+    stream = [
+        dataclasses.replace(m, keypoint_m=3.67) if m.depth_m == 9.0 else m for m in step_stream()
+    ]
+    estimator = create(step_config(kind, 3))
+    for m in stream:
+        estimator.update(m)
+    assert estimator.stats.jump_restarts == 0

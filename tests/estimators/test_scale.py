@@ -20,6 +20,7 @@ from estimators.config import (
     EkfConfig,
     EstimatorConfig,
     GateConfig,
+    KeypointCheckConfig,
     KeypointNoiseConfig,
     ScaleConfig,
 )
@@ -262,6 +263,27 @@ def test_a_tilted_torso_does_not_teach_the_scale(kind: str) -> None:
         t += DT_NS
     again = est.scale_estimate  # type: ignore[attr-defined]
     assert again is not None and again[0] > taught[0] + 0.05
+
+
+@pytest.mark.parametrize("kind", ["ekf", "smoother"])
+def test_a_frame_the_depth_history_does_not_vouch_for_does_not_teach(kind: str) -> None:
+    """With the keypoint check on, the first frames (no depth history yet) cannot judge the
+    keypoint, so they do not teach: one whose keypoint read 3.5x its depth taught 0.86."""
+    from estimators.registry import create
+
+    config = dataclasses.replace(
+        scaled_config(), kind=kind, keypoint_check=KeypointCheckConfig(enabled=True)
+    )
+    est = create(config)
+    est.update(Measurement(t_ns=0, depth_m=3.67, keypoint_m=12.75))
+    first = est.scale_estimate  # type: ignore[attr-defined]
+    assert first is not None and first[0] == 1.0
+    # Once the history vouches for the depth (min_agree = 2 earlier readings agree), the
+    # frames teach: s -> 3.0 / 2.5 = 1.2.
+    for k in range(1, 60):
+        est.update(Measurement(t_ns=k * DT_NS, depth_m=3.0, keypoint_m=2.5))
+    taught = est.scale_estimate  # type: ignore[attr-defined]
+    assert taught is not None and taught[0] == pytest.approx(1.2, rel=0.01)
 
 
 def test_scale_resets_on_a_new_track_and_says_so() -> None:
