@@ -7,6 +7,7 @@ commands issued on a stale estimate, control effort. Writes bench/results/follow
 PNG plots there.
 
     PYTHONPATH=. python bench/follow.py [--seeds 4] [--config CFG] [--output bench/results]
+    PYTHONPATH=. python bench/follow.py --first-seed 4 --output /tmp/tuning   # seeds 4-7: to choose
 """
 
 from __future__ import annotations
@@ -63,6 +64,12 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--seeds", type=int, default=4)
+    parser.add_argument(
+        "--first-seed",
+        type=int,
+        default=0,
+        help="the first seed (default 0: the table's seeds; 4: the tuning seeds 4-7)",
+    )
     parser.add_argument("--config", default=None)
     parser.add_argument("--output", type=Path, default=Path("bench/results"))
     args = parser.parse_args(argv)
@@ -75,14 +82,14 @@ def main(argv: list[str] | None = None) -> int:
         (sc, est, seed)
         for sc in FOLLOW_SCENARIOS
         for est in ESTIMATORS
-        for seed in range(args.seeds)
+        for seed in range(args.first_seed, args.first_seed + args.seeds)
     ]
     results: dict[tuple[str, str], list[FollowMetrics]] = defaultdict(list)
     plots_dir = args.output / "follow"
     for sc, est, seed in tqdm(jobs, desc="follow runs", unit="run"):
         run = simulate_follow(config, sc, estimator=est, seed=seed)
         results[(sc, est)].append(follow_metrics(run))
-        if seed == 0:
+        if seed == args.first_seed:
             plot_follow_run(run, plots_dir / f"{sc}_{est}.png")
     summary = _summary_plot(results, args.output / "follow_summary.png")
 
@@ -93,7 +100,8 @@ def main(argv: list[str] | None = None) -> int:
         "",
         f"Command: `{command}`",
         "",
-        f"Config: `{_shown(config.source_file)}`; {args.seeds} seeds (0..{args.seeds - 1}) per "
+        f"Config: `{_shown(config.source_file)}`; {args.seeds} seeds "
+        f"({args.first_seed}..{args.first_seed + args.seeds - 1}) per "
         f"scenario and estimator; set point {config.control.setpoint_m:g} m, minimum distance "
         f"{config.control.min_distance_m:g} m, {config.sim.rate_hz:g} Hz, drone velocity time "
         f"constant {config.control.drone.velocity_time_constant_s:g} s. `truth` is an oracle "

@@ -37,15 +37,15 @@ variance sigma_rw^2 dt (`motion_factor3`; sigma floored at `MIN_SCALE_RANDOM_WAL
 keypoint reading h = p / s is linearised once, at the prediction corrected by this frame's
 depth (where the EKF linearises it), as a linear `JacobianFactor` row (`keypoint_factor`).
 Only a frame with a used depth reading within `teach_max_depth_m` teaches s; on any other
-frame each reading of p (the depth; the keypoint as s kp with variance
-(s sigma)^2 + (kp sigma_s)^2) enters with its row made orthogonal to s under the
-prediction's covariance, h' = h - (P h)_s / P_ss e_s, so that it changes neither s nor its
-variance (the EKF's consider update leaves s alone too; p's gain is then that of its
-variance given s). Such a depth factor is the robust factor's linearisation (weight at the
-prediction) as a linear factor. A change of target (`scale.reset: new_track`) cuts the
-random walk's link for that frame: its third row becomes the prior s_k ~ N(initial,
-initial_sigma^2 + sigma_rw^2 dt) (`stats.scale_resets`); p, v and the window are kept. A
-track lost for more than `max_gap_s` (the same person) keeps s when the window restarts.
+frame each reading is of p alone (the depth's robust factor; the keypoint as a prior on p,
+s kp with variance (s sigma)^2 + (kp sigma_s)^2), so s moves only through its correlation
+with p (the EKF's consider update leaves it alone; no factor can zero a gain row). Rows
+made orthogonal to s instead never shrank Cov(p, s), the motion model pumped it, and p's
+variance grew without bound past the teaching range (docs/scale-and-ego.md). A change of
+target (`scale.reset: new_track`) cuts the random walk's link for that frame: its third
+row becomes the prior s_k ~ N(initial, initial_sigma^2 + sigma_rw^2 dt)
+(`stats.scale_resets`); p, v and the window are kept. A track lost for more than
+`max_gap_s` (the same person) keeps s when the window restarts.
 `scale_estimate` gives (s, sigma_s); `state` the [p, v] block, `joint_state` all of it.
 
 Gate: before adding a depth factor, the prediction F x_{k-1}, F P F^T + Q from the last
@@ -748,17 +748,12 @@ class FixedLagSmoother:
             teach = math.isfinite(depth_var) and teaches_scale(
                 self.config.scale, r.depth_m, r.teaches
             )
-            if teach:
-                self._add_depth(graph, key, r, x_pred)  # the robust factor on p
-                row: Row = (_E0_3, depth_var)
-            elif math.isfinite(depth_var):
-                # Linearised once with its robust weight, as the robust factor would be.
-                row = self._add_orthogonal(graph, key, _E0_3, r.depth_m, depth_var, x_pred, P_pred)
             if math.isfinite(depth_var):
-                rows.append(row)
+                self._add_depth(graph, key, r, x_pred)  # the robust factor on p
+                rows.append((_E0_3, depth_var))
                 # The depth acts as a linear reading: the keypoint's linearisation point.
-                y = r.depth_m - float(x_pred[0])  # the same for the orthogonal row
-                x_lin, P_lin = _scalar_update(x_pred, P_pred, row[0], y, depth_var)
+                y = r.depth_m - float(x_pred[0])
+                x_lin, P_lin = _scalar_update(x_pred, P_pred, _E0_3, y, depth_var)
         keypoint_row = self._add_keypoint3(graph, key, r, x_lin, P_lin, teach)
         if keypoint_row is not None:
             rows.append(keypoint_row)
@@ -854,32 +849,6 @@ class FixedLagSmoother:
         weight = float(self._mestimator.weight(e))  # type: ignore[attr-defined]
         return variance / weight if weight > 0.0 else math.inf
 
-    def _add_orthogonal(
-        self,
-        graph: gtsam.NonlinearFactorGraph,
-        key: int,
-        h: Vector,
-        z: float,
-        R: float,
-        x_lin: Vector,
-        P_lin: Matrix,
-    ) -> Row:
-        """Add the linear reading z = h x + N(0, R) on a frame that does not teach the scale,
-        turned orthogonal to s: h' = h - c e_s, z' = z - c s_lin, c = (P h)_s / P_ss, so
-        that Cov(s, h' x) = 0 under `P_lin` and the reading moves neither s nor its variance
-        (the EKF's consider update leaves s as it is too; docs/scale-and-ego.md). Returns
-        (h', R) for the covariance recursion."""
-        c = float(P_lin[2] @ h) / float(P_lin[2, 2])
-        h2 = h.copy()
-        h2[2] -= c
-        sigma = math.sqrt(R)
-        z2 = (z - c * float(x_lin[2])) / sigma
-        jacobian = gtsam.JacobianFactor(key, (h2 / sigma)[None, :], np.array([z2]), _UNIT1)
-        origin = gtsam.Values()
-        origin.insert(key, _ZERO3)
-        graph.add(gtsam.LinearContainerFactor(jacobian, origin))
-        return h2, R
-
     def _add_keypoint(
         self, graph: gtsam.NonlinearFactorGraph, key: int, r: Readings
     ) -> float | None:
@@ -935,7 +904,9 @@ class FixedLagSmoother:
         if not (math.isfinite(mean) and math.isfinite(variance) and variance > 0.0):
             self._keypoint_invalid = True
             return None
-        return self._add_orthogonal(graph, key, _E0_3, mean, variance, x_lin, P_lin)
+        noise = gtsam.noiseModel.Diagonal.Precisions(self._on_p(1.0 / variance))
+        graph.add(gtsam.PriorFactorVector(key, self._on_p(mean), noise))
+        return _E0_3, variance
 
     def _on_p(self, value: float) -> Vector:
         """[value, 0] or, with the scale, [value, 0, 0]."""

@@ -67,9 +67,10 @@ estimator:
   use_ego_velocity: false
   scale:
     # Off: on the development worlds it lowers the smoother's open-loop RMSE in every
-    # scenario, but in the closed loop (bench/follow.py, outdoor_postures, follow tuning
-    # seeds 4-7) a scale taught while the person bends or lies down led the drone within
-    # 1.4-2.0 m (0.43-0.67 m set-point RMSE with it off, 2.0-2.2 m with it on).
+    # scenario (held_out --development: 28 of issue 14's 46 targets against 26), but in the
+    # closed loop walking (bench/follow.py --first-seed 4, the tuning seeds 4-7) the
+    # smoother follows worse with it: set-point RMSE 0.68 against 0.56 m, minimum range
+    # 2.06 against 2.99 m (postures 0.50 against 0.52 m, running 2.02 against 2.08 m).
     enabled: false
     initial: 1.0
     initial_sigma: 0.1

@@ -147,3 +147,27 @@ def test_follow_sim_rejects_unknown_names(capsys) -> None:  # type: ignore[no-un
     assert "--estimator: unknown estimator 'kalman'; known: ekf, smoother, truth" in err
     assert main(["follow-sim", "--scenario", "moon", "--output", "/tmp/unused"]) == 2
     assert "--scenario: unknown scenario 'moon'; known scenarios:" in capsys.readouterr().err
+
+
+def test_with_the_scale_the_smoothers_sigma_stays_bounded_past_the_teaching_range() -> None:
+    """The drone holds the person at 5 m, past `teach_max_depth_m` (4 m), so no frame after
+    the first half second teaches the scale. The rows that kept s fixed there (orthogonal to
+    s) never let a reading shrink Cov(p, s), the motion model pumped it, and the reported
+    sigma grew from 0.06 m to 0.46 m in 4 s (0.9 m in 8 s; then one depth reading swung the
+    estimate by a metre). Now each reading is of p alone."""
+    from cbgraph.config import load_config
+
+    config = load_config("default")
+    config = replace(
+        config,
+        estimator=replace(
+            config.estimator, scale=replace(config.estimator.scale, enabled=True)
+        ),
+    )
+    run = simulate_follow(
+        config, "outdoor_postures", estimator="smoother", seed=4, max_duration_s=4.0
+    )
+    sigma = run.sigma_m[np.isfinite(run.sigma_m)]
+    assert len(sigma) > 100
+    assert float(sigma.max()) < 0.2, float(sigma.max())
+    assert float(sigma[-30:].mean()) < 0.12

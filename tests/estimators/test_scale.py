@@ -256,7 +256,10 @@ def test_a_tilted_torso_does_not_teach_the_scale(kind: str) -> None:
         t += DT_NS
         assert e.depth_used and e.keypoint_used
     after = est.scale_estimate  # type: ignore[attr-defined]
-    assert after is not None and after[0] == pytest.approx(taught[0], rel=1e-9)
+    # The EKF's consider update leaves s exactly; in the smoother a reading of p alone moves
+    # it through Cov(p, s) only (0.013% here, where teaching would move it 25%).
+    assert after is not None
+    assert after[0] == pytest.approx(taught[0], rel=1e-9 if kind == "ekf" else 1e-3)
     # Upright again: it teaches again (towards 3 / 2.0 = 1.5).
     for _ in range(30):
         est.update(frame(2.0, 76.0))

@@ -1,7 +1,7 @@
 """The smoother's self-calibrating person scale (`scale.enabled`, docs/scale-and-ego.md):
 keys [p, v, s], the scale's random walk as the motion factor's third row, the keypoint
-h = p / s linearised once where the EKF linearises it, readings of non-teaching frames
-orthogonal to s, a cut between-link and a new prior on a change of target.
+h = p / s linearised once where the EKF linearises it, readings of p alone on non-teaching
+frames, a cut between-link and a new prior on a change of target.
 
 Unless a test says otherwise: no gate, no robust loss, depth sigma 0.05 m, keypoint sigma
 0.2 m (constant), accel_sigma 1 m/s^2, lag 1 s.
@@ -84,8 +84,8 @@ def reference_filter(
     A frame whose depth is within `teach_max_depth_m` teaches: the depth with H = [1, 0, 0],
     then the keypoint h = p / s linearised after it, H = [1/s, 0, -p/s^2] (the textbook
     EKF). Any other frame: each reading of p (the depth; the keypoint as s kp with variance
-    (s sigma)^2 + (kp sigma_s)^2) with the row H - (P H^T)_s / P_ss e_s, which leaves s and
-    its variance unchanged. Joseph-form updates throughout.
+    (s sigma)^2 + (kp sigma_s)^2) with H = [1, 0, 0]: s moves only through its correlation
+    with p. Joseph-form updates throughout.
     """
     sc = config.scale
     q = config.smoother.accel_sigma_mps2**2
@@ -97,9 +97,6 @@ def reference_filter(
         K = P @ H / S
         A = np.eye(3) - np.outer(K, H)
         return x + K * y, A @ P @ A.T + R * np.outer(K, K)
-
-    def orthogonal(H: Array, P: Array) -> Array:
-        return np.asarray(H - (P @ H)[2] / P[2, 2] * np.array([0.0, 0.0, 1.0]))
 
     out = []
     x = np.zeros(3)
@@ -119,15 +116,14 @@ def reference_filter(
             Q[2, 2] = rw**2 * dt
             x, P = F @ x, F @ P @ F.T + Q
             if m.depth_m is not None:
-                H = e0 if teach else orthogonal(e0, P)
-                x, P = update(x, P, H, m.depth_m - x[0], R_d)
+                x, P = update(x, P, e0, m.depth_m - x[0], R_d)
         if m.keypoint_m is not None:
             p, s = x[0], x[2]
             if teach:
                 x, P = update(x, P, np.array([1 / s, 0.0, -p / s**2]), m.keypoint_m - p / s, R_k)
             else:
                 R = (s * KP_SIGMA_M) ** 2 + m.keypoint_m**2 * P[2, 2]
-                x, P = update(x, P, orthogonal(e0, P), s * m.keypoint_m - p, R)
+                x, P = update(x, P, e0, s * m.keypoint_m - p, R)
         out.append((x.copy(), P.copy()))
     return out
 
@@ -156,7 +152,7 @@ def test_online_estimate_equals_an_ekf_with_the_same_q_when_every_frame_teaches(
     assert_matches(FixedLagSmoother(config), stream)
 
 
-def test_online_estimate_follows_the_orthogonal_rule_on_frames_that_do_not_teach() -> None:
+def test_online_estimate_follows_the_consider_rule_on_frames_that_do_not_teach() -> None:
     # Frames beyond 4 m, beyond 7 m (keypoint only) and every 9th (no depth) do not teach.
     stream = walk_stream(seed=4, n=400, true_scale=0.9)
     config = scaled_config(random_walk_sigma_per_sqrt_s=0.01, keypoint_relative=None)
@@ -295,7 +291,7 @@ def test_scale_converges_to_the_simulated_persons_scale_and_agrees_with_the_ekf(
 # --- teaching range, reset on a new target ----------------------------------------------------
 
 
-def test_far_frames_use_the_scale_without_changing_it() -> None:
+def test_far_frames_use_the_scale_and_move_it_only_through_its_correlation() -> None:
     smoother = FixedLagSmoother(
         scaled_config(teach_max_depth_m=4.0, random_walk_sigma_per_sqrt_s=0.0)
     )
@@ -305,20 +301,25 @@ def test_far_frames_use_the_scale_without_changing_it() -> None:
         t += DT_NS
     taught = smoother.scale_estimate
     assert taught is not None and taught[0] == pytest.approx(1.2, rel=0.01)
-    for _ in range(60):  # beyond 4 m: depth and keypoint disagree (s = 1.3), s must not move
+    sigmas = []
+    for _ in range(60):  # beyond 4 m: depth and keypoint disagree (s = 1.3)
         est = smoother.update(Measurement(t_ns=t, depth_m=6.5, keypoint_m=5.0))
         t += DT_NS
         assert est.keypoint_used and est.depth_used
-        scale = smoother.scale_estimate
-        assert scale is not None
-        assert scale[0] == pytest.approx(taught[0], abs=1e-9)
-        # Only the floor of the random walk (1e-6 / sqrt(s)) adds to its variance.
-        assert scale[1] == pytest.approx(taught[1], rel=1e-6)
-    # Keypoint alone at range: the distance follows s * kp = 1.2 * 7 = 8.4 m.
+        sigmas.append(math.sqrt(est.variance_m2))
+    scale = smoother.scale_estimate
+    assert scale is not None
+    # Only through Cov(p, s) left by the teaching frames: 1.9% in 2 s (0 in the EKF), its
+    # variance unchanged. p's sigma stays that of two readings of p (the orthogonal rows
+    # it replaced let it grow without bound once the person moved).
+    assert 0.0 < scale[0] / taught[0] - 1.0 < 0.025
+    assert scale[1] == pytest.approx(taught[1], rel=1e-3)
+    assert max(sigmas) < 0.035 and sigmas[-1] == pytest.approx(sigmas[-2], rel=1e-6)
+    # Keypoint alone at range: the distance follows s * kp.
     for _ in range(90):
         est = smoother.update(Measurement(t_ns=t, keypoint_m=7.0))
         t += DT_NS
-    assert est.distance_m == pytest.approx(taught[0] * 7.0, rel=0.01)
+    assert est.distance_m == pytest.approx(scale[0] * 7.0, rel=0.01)
 
 
 def test_scale_resets_on_a_new_track_and_says_so() -> None:
