@@ -136,6 +136,15 @@ class Readings(NamedTuple):
     teaches: bool = True
 
 
+def calibrated_keypoint(
+    keypoint_m: float, sigma_m: float, scale: float, scale_sigma: float
+) -> tuple[float, float]:
+    """(s kp, sigma): the keypoint distance calibrated by the person's scale (the model:
+    kp = p / s) and its sigma to first order in both errors, sqrt((s sigma_kp)^2 +
+    (kp sigma_s)^2), metres."""
+    return scale * keypoint_m, math.hypot(scale * sigma_m, keypoint_m * scale_sigma)
+
+
 def _tilted(measurement: Measurement, max_width_ratio: float) -> bool:
     """The shoulder width exceeds `max_width_ratio` S-H lengths (0: never): the torso is
     tilted towards the camera. A measurement without both lengths is not judged."""
@@ -326,11 +335,7 @@ class MeasurementGuard:
         if self._depth_history is not None:
             check_m, check_sigma = keypoint_m, kp_sigma
             if keypoint_scale is not None and keypoint_m is not None and kp_sigma is not None:
-                # The calibrated keypoint distance s kp (the model: kp = p / s) and its sigma
-                # to first order in both factors' errors: (s sigma_kp)^2 + (kp sigma_s)^2.
-                scale, scale_sigma = keypoint_scale
-                check_m = scale * keypoint_m
-                check_sigma = math.hypot(scale * kp_sigma, keypoint_m * scale_sigma)
+                check_m, check_sigma = calibrated_keypoint(keypoint_m, kp_sigma, *keypoint_scale)
             rejected, depth_trusted = self._keypoint_rejected(
                 measurement.t_ns, check_m, check_sigma, depth_m, d_sigma
             )

@@ -308,7 +308,7 @@ class PaperEkf:
                     s, depth_used = corrected, True
             else:
                 depth_gated = True
-        if self._jumped(r, depth_gated, (r.keypoint_m, r.keypoint_sigma_m), s.p, s.Ppp):
+        if self._jump.frame(r, depth_gated, None, (s.p, s.Ppp)):
             self._restart(t_ns)
             return self._initialise(t_ns, r)
         self.stats.depth_gated += depth_gated
@@ -366,23 +366,6 @@ class PaperEkf:
             ),
             False,
         )
-
-    def _jumped(
-        self,
-        r: Readings,
-        depth_gated: bool,
-        keypoint: tuple[float | None, float | None],
-        p_m: float,
-        var_p_m2: float,
-    ) -> bool:
-        """`JumpWatch.jumped` on this frame: its depth if gated, the (calibrated) keypoint
-        (`keypoint`: (metres, sigma), None where missing) and the prediction."""
-        gated = None
-        if depth_gated and r.depth_m is not None and r.depth_sigma_m is not None:
-            gated = (r.depth_m, r.depth_sigma_m)
-        kp, kp_sigma = keypoint
-        calibrated = None if kp is None or kp_sigma is None else (kp, kp_sigma)
-        return self._jump.jumped(gated, calibrated, (p_m, var_p_m2))
 
     def _restart(self, t_ns: int) -> None:
         """Both sensors jumped (`gate.restart_after`): the track starts anew from this
@@ -453,12 +436,7 @@ class PaperEkf:
                         x, depth_used = corrected, True
                 else:
                     depth_gated = True
-            keypoint: tuple[float | None, float | None] = (None, None)
-            if r.keypoint_m is not None and r.keypoint_sigma_m is not None:
-                # The calibrated s kp and its sigma, as the guard's cross-check judges it.
-                sigma = math.hypot(x.s * r.keypoint_sigma_m, r.keypoint_m * math.sqrt(x.Pss))
-                keypoint = (x.s * r.keypoint_m, sigma)
-            if self._jumped(r, depth_gated, keypoint, x.p, x.Ppp):
+            if self._jump.frame(r, depth_gated, (x.s, math.sqrt(x.Pss)), (x.p, x.Ppp)):
                 self._restart(t_ns)
                 return self._update_scaled(t_ns, None, r, travel_m)
             self.stats.depth_gated += depth_gated

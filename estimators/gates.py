@@ -10,10 +10,11 @@ from collections import deque
 from collections.abc import Iterable
 from typing import TYPE_CHECKING, Protocol
 
+from estimators.base import calibrated_keypoint
 from estimators.config import GateConfig
 
 if TYPE_CHECKING:
-    from estimators.base import EstimatorStats
+    from estimators.base import EstimatorStats, Readings
 
 __all__ = [
     "ChiSquareGate",
@@ -275,6 +276,26 @@ class JumpWatch:
             return False
         self._count = 0
         return True
+
+    def frame(
+        self,
+        r: Readings,
+        depth_gated: bool,
+        scale: tuple[float, float] | None,
+        predicted: tuple[float, float],
+    ) -> bool:
+        """`jumped` on one frame's readings: its depth where the gate rejected it, its
+        keypoint calibrated by (s, sigma_s) where the scale is estimated (None: the raw
+        keypoint), against the prediction (p_m, variance_m2)."""
+        gated = None
+        if depth_gated and r.depth_m is not None and r.depth_sigma_m is not None:
+            gated = (r.depth_m, r.depth_sigma_m)
+        keypoint = None
+        if r.keypoint_m is not None and r.keypoint_sigma_m is not None:
+            keypoint = (r.keypoint_m, r.keypoint_sigma_m)
+            if scale is not None:
+                keypoint = calibrated_keypoint(*keypoint, *scale)
+        return self.jumped(gated, keypoint, predicted)
 
     def reset(self) -> None:
         self._count = 0

@@ -642,11 +642,11 @@ class FixedLagSmoother:
             innovation_variance_m2 = P_pred[0, 0] + r.depth_sigma_m * r.depth_sigma_m  # S
             accept_depth = self._gate.accept(t_ns, r.depth_m, innovation_m, innovation_variance_m2)
             depth_gated = not accept_depth
-        gated = None
-        if depth_gated and r.depth_m is not None and r.depth_sigma_m is not None:
-            gated = (r.depth_m, r.depth_sigma_m)
+        scale = None
+        if self._scaled:
+            scale = (float(x_pred[2]), math.sqrt(max(float(P_pred[2, 2]), 0.0)))
         predicted = (float(x_pred[0]), float(P_pred[0, 0]))
-        if self._jump.jumped(gated, self._calibrated_keypoint(r, x_pred, P_pred), predicted):
+        if self._jump.frame(r, depth_gated, scale, predicted):
             # Both sensors left the estimate together: a new track from this frame's
             # readings, and (`scale.reset: new_track`) the scale's prior, as for a new target.
             self.stats.jump_restarts += 1
@@ -674,19 +674,6 @@ class FixedLagSmoother:
         self.stats.depth_used += depth_used
         self.stats.keypoint_used += keypoint_used
         return self._estimate(t_ns, depth_used, keypoint_used, depth_gated, smoothed)
-
-    def _calibrated_keypoint(
-        self, r: Readings, x_pred: Vector, P_pred: Matrix
-    ) -> tuple[float, float] | None:
-        """(s kp, sigma) of this frame's keypoint with the predicted scale (the guard's
-        first-order sigma), the keypoint itself without the scale; None without one."""
-        if r.keypoint_m is None or r.keypoint_sigma_m is None:
-            return None
-        if not self._scaled:
-            return r.keypoint_m, r.keypoint_sigma_m
-        scale, var_s = float(x_pred[2]), float(P_pred[2, 2])
-        sigma = math.hypot(scale * r.keypoint_sigma_m, r.keypoint_m * math.sqrt(max(var_s, 0.0)))
-        return scale * r.keypoint_m, sigma
 
     def _try_frame(
         self,
