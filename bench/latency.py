@@ -11,9 +11,10 @@ Writes bench/results/latency.md and bench/results/latency.json.
     PYTHONPATH=. python bench/latency.py --frames 20000 --scale  # also with scale.enabled
 
 `--scale` times every estimator with and without the self-calibrating scale
-(docs/scale-and-ego.md; the EKF as `keypoint_measurement`, the variant the scale needs), after
-checking that the scaled smoother equals a three-state EKF with its Q, and writes
-bench/results/latency-scale.md and latency-scale.json instead.
+(docs/scale-and-ego.md; the EKF as `keypoint_measurement`, the variant the scale needs) and
+with the scale and the depth bias (docs/depth-bias.md: four states), after checking that the
+scaled smoother equals a three-state EKF with its Q, and writes bench/results/latency-scale.md
+and latency-scale.json instead.
 """
 
 from __future__ import annotations
@@ -30,7 +31,15 @@ from pathlib import Path
 import numpy as np
 
 from estimators.base import Estimator
-from estimators.config import EkfConfig, EstimatorConfig, GateConfig, ScaleConfig, SmootherConfig
+from estimators.config import (
+    DepthBiasConfig,
+    DepthNoiseConfig,
+    EkfConfig,
+    EstimatorConfig,
+    GateConfig,
+    ScaleConfig,
+    SmootherConfig,
+)
 from estimators.records import Measurement
 from estimators.registry import create
 
@@ -266,17 +275,24 @@ def main(argv: list[str] | None = None) -> int:
 
     ms, truth = simulate(args.frames, args.seed)
     configs: list[tuple[str, EstimatorConfig]] = [("ekf", EstimatorConfig(kind="ekf"))]
+    # Four states: the scale and the depth bias (its prior sigma per metre past 4 m).
+    bias = {
+        "depth_bias": DepthBiasConfig(enabled=True),
+        "depth_noise": DepthNoiseConfig(overshoot_sigma_per_m=0.1),
+    }
     if args.scale:
-        configs.append(
-            (
-                "ekf, scale",
-                EstimatorConfig(
-                    kind="ekf",
-                    ekf=EkfConfig(variant="keypoint_measurement"),
-                    scale=ScaleConfig(enabled=True),
-                ),
+        for label, extra in (("scale", {}), ("scale + bias", bias)):
+            configs.append(
+                (
+                    f"ekf, {label}",
+                    EstimatorConfig(
+                        kind="ekf",
+                        ekf=EkfConfig(variant="keypoint_measurement"),
+                        scale=ScaleConfig(enabled=True),
+                        **extra,  # type: ignore[arg-type]
+                    ),
+                )
             )
-        )
     for lag in args.lags:
         configs.append(
             (
@@ -285,16 +301,18 @@ def main(argv: list[str] | None = None) -> int:
             )
         )
         if args.scale:
-            configs.append(
-                (
-                    f"smoother lag {lag:g} s, scale",
-                    EstimatorConfig(
-                        kind="smoother",
-                        smoother=SmootherConfig(lag_s=lag),
-                        scale=ScaleConfig(enabled=True),
-                    ),
+            for label, extra in (("scale", {}), ("scale + bias", bias)):
+                configs.append(
+                    (
+                        f"smoother lag {lag:g} s, {label}",
+                        EstimatorConfig(
+                            kind="smoother",
+                            smoother=SmootherConfig(lag_s=lag),
+                            scale=ScaleConfig(enabled=True),
+                            **extra,  # type: ignore[arg-type]
+                        ),
+                    )
                 )
-            )
     load_start = os.getloadavg()
     runs = []
     for name, config in configs:
@@ -351,15 +369,13 @@ def main(argv: list[str] | None = None) -> int:
 def budget_verdicts(runs: list[Run]) -> dict[str, str]:
     out = {}
     for r in runs:
-        if r.name in ("ekf", "ekf, scale"):
-            label = "ekf" if r.name == "ekf" else "ekf with scale"
+        if r.name == "ekf" or r.name.startswith("ekf, "):
+            label = "ekf" if r.name == "ekf" else f"ekf with {r.name[5:]}"
             out[f"{label} p99 < 0.1 ms"] = _pass(r.p99_ms < BUDGETS["ekf_p99_ms"])
-        if r.name == "smoother lag 1 s":
-            out["smoother p99 < 1 ms at 1 s lag"] = _pass(
-                r.p99_ms < BUDGETS["smoother_p99_ms_at_1s"]
-            )
-        if r.name == "smoother lag 1 s, scale":
-            out["smoother with scale p99 < 1 ms at 1 s lag"] = _pass(
+        if r.name == "smoother lag 1 s" or r.name.startswith("smoother lag 1 s, "):
+            states = r.name.removeprefix("smoother lag 1 s").removeprefix(", ")
+            label = "smoother" + (f" with {states}" if states else "")
+            out[f"{label} p99 < 1 ms at 1 s lag"] = _pass(
                 r.p99_ms < BUDGETS["smoother_p99_ms_at_1s"]
             )
         out[f"{r.name}: flatness < 1.2"] = _pass(r.flatness < BUDGETS["flatness"])

@@ -304,6 +304,7 @@ class MeasurementGuard:
             keypoint_m = None
         depth_m = measurement.depth_m
         d_sigma: float | None = None
+        check_d_sigma: float | None = None  # what the keypoint check judges the depth by
         if measurement.has_depth:
             assert depth_m is not None
             d_sigma = _plausible_sigma(
@@ -313,8 +314,11 @@ class MeasurementGuard:
                 self.stats.invalid_depths += 1
                 depth_m = None
             else:
-                # The unknown overshoot past 4 m, added to a sigma already found plausible.
-                d_sigma = with_overshoot_sigma_m(cfg.depth_noise, depth_m, d_sigma)
+                # The unknown overshoot past 4 m, added to a sigma already found plausible;
+                # with `depth_bias` the state carries it and the reading keeps its own sigma.
+                check_d_sigma = with_overshoot_sigma_m(cfg.depth_noise, depth_m, d_sigma)
+                if not cfg.depth_bias.enabled:
+                    d_sigma = check_d_sigma
         else:
             if depth_m is not None:
                 self.stats.invalid_depths += 1
@@ -337,7 +341,7 @@ class MeasurementGuard:
             if keypoint_scale is not None and keypoint_m is not None and kp_sigma is not None:
                 check_m, check_sigma = calibrated_keypoint(keypoint_m, kp_sigma, *keypoint_scale)
             rejected, depth_trusted = self._keypoint_rejected(
-                measurement.t_ns, check_m, check_sigma, depth_m, d_sigma
+                measurement.t_ns, check_m, check_sigma, depth_m, check_d_sigma
             )
             if rejected:
                 self.stats.keypoint_rejected += 1

@@ -13,6 +13,7 @@ from typing import Literal
 from estimators.bounds import bounded
 
 __all__ = [
+    "DepthBiasConfig",
     "DepthNoiseConfig",
     "EkfConfig",
     "EstimatorConfig",
@@ -313,10 +314,34 @@ class ScaleConfig:
 
 
 @dataclass(frozen=True)
+class DepthBiasConfig:
+    """The depth camera's overshoot as a state b, a depth reading being p + b (p - start)+
+    with start = `depth_noise.overshoot_start_m` (docs/depth-bias.md): b, the overshoot per
+    metre past the start, is learnt from the (calibrated) keypoint instead of being averaged
+    away as if it were white noise on every reading.
+
+    enabled: estimate b (off: the overshoot's sigma is added to each reading's, as before).
+        Its prior is N(0, `depth_noise.overshoot_sigma_per_m`^2), which must then be > 0,
+        and that sigma is no longer added to each reading's.
+    tau_s: b is a first-order Gauss-Markov process with this correlation time (s): the
+        overshoot's shape is not known to be linear, so its slope changes with the range,
+        and while the person is within the start b returns to its prior.
+    """
+
+    enabled: bool = False
+    tau_s: float = bounded(3.0, gt=0, le=3600)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.tau_s) and self.tau_s > 0):
+            raise ValueError(f"depth_bias.tau_s must be a positive number, got {self.tau_s}")
+
+
+@dataclass(frozen=True)
 class EstimatorConfig:
     """The `estimator:` section. `kind` names an entry of `estimators.registry.REGISTRY`.
 
     scale: the self-calibrating person scale (off by default).
+    depth_bias: the depth camera's overshoot as an estimated state (off by default).
     use_ego_velocity: add the drone's own velocity along the camera axis
         (`Measurement.ego_velocity_mps`) to the motion model as a known input; the rate in
         the state is then the person's own (docs/scale-and-ego.md).
@@ -333,6 +358,7 @@ class EstimatorConfig:
     ekf: EkfConfig = field(default_factory=EkfConfig)
     smoother: SmootherConfig = field(default_factory=SmootherConfig)
     scale: ScaleConfig = field(default_factory=ScaleConfig)
+    depth_bias: DepthBiasConfig = field(default_factory=DepthBiasConfig)
     use_ego_velocity: bool = False
     keypoint_check: KeypointCheckConfig = field(default_factory=KeypointCheckConfig)
     keypoint_derivative: KeypointDerivativeConfig = field(default_factory=KeypointDerivativeConfig)
@@ -340,3 +366,8 @@ class EstimatorConfig:
     def __post_init__(self) -> None:
         if not math.isfinite(self.smoother.lag_s) or self.smoother.lag_s <= 0:
             raise ValueError(f"smoother.lag_s must be a positive number, got {self.smoother.lag_s}")
+        if self.depth_bias.enabled and not self.depth_noise.overshoot_sigma_per_m > 0:
+            raise ValueError(
+                "depth_bias.enabled needs depth_noise.overshoot_sigma_per_m > 0 (the bias's "
+                f"prior sigma), got {self.depth_noise.overshoot_sigma_per_m}"
+            )

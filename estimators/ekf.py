@@ -44,6 +44,13 @@ Beyond the paper (docs/scale-and-ego.md):
   the gain's s row is zeroed and P is updated in Joseph form, right for any gain), so a
   biased far depth cannot drag s. A change of track id resets s to its prior
   (`stats.scale_resets`).
+- `depth_bias.enabled` (`keypoint_measurement` only: the keypoint is what teaches it): the
+  depth's overshoot per metre past its start, b, one more state (docs/depth-bias.md); the
+  depth reading p + b (p - start)+ is linearised at the prediction.
+
+With either, the filter runs on the state layout it shares with the smoother
+(`estimators.state`: the components, the motion step, the readings' rows and the Kalman
+correction); the paper's [p, v] filter stays on scalars.
 """
 
 from __future__ import annotations
@@ -67,14 +74,8 @@ from estimators.base import (
 from estimators.config import EkfVariant, EstimatorConfig
 from estimators.gates import Gate, JumpWatch, make_gate
 from estimators.records import Estimate, Measurement
-from estimators.scale import (
-    EgoInput,
-    TargetWatch,
-    keypoint_jacobian,
-    keypoint_model,
-    readings_config,
-    teaches_scale,
-)
+from estimators.scale import EgoInput, TargetWatch, readings_config, teaches_scale
+from estimators.state import StateLayout, bias_step, correct, predict
 
 __all__ = ["MAX_READING_M", "VARIANTS", "PaperEkf"]
 
@@ -90,6 +91,10 @@ class _State(NamedTuple):
     Ppp: float  # m^2
     Ppv: float  # m^2/s
     Pvv: float  # m^2/s^2
+
+
+Vector = NDArray[np.float64]
+Matrix = NDArray[np.float64]
 
 
 class PaperEkf:
@@ -123,9 +128,19 @@ class PaperEkf:
                 "scale.enabled needs ekf.variant keypoint_measurement (the keypoint as a "
                 f"reading p / s of the state), got {self._variant!r}"
             )
+        if config.depth_bias.enabled and self._variant != "keypoint_measurement":
+            raise ValueError(
+                "depth_bias.enabled needs ekf.variant keypoint_measurement (the keypoint is "
+                f"what teaches the bias), got {self._variant!r}"
+            )
         self._ego = EgoInput(self.stats) if config.use_ego_velocity else None
         self._target = TargetWatch()
-        self._state3: _State3 | None = None  # [p, v, s] with `scale.enabled`
+        # The shared state layout (estimators/state.py): with `scale.enabled` or
+        # `depth_bias.enabled` the filter runs on arrays (x, P) of the layout's components;
+        # the paper's [p, v] filter on scalars (`_State`).
+        self._layout = StateLayout.of(config)
+        self._joint_filter = self._layout.dim > 2
+        self._joint: tuple[Vector, Matrix] | None = None
         self._state: _State | None = None
         self._previous_keypoint_m: float | None = None
         self._last: Estimate | None = None
@@ -160,9 +175,9 @@ class PaperEkf:
         """(x, P) as new arrays, shapes (2,) and (2, 2); None before initialisation.
 
         With `scale.enabled`, the [p, v] block of the three-state filter."""
-        t = self._state3
-        if t is not None:
-            return np.array([t.p, t.v]), np.array([[t.Ppp, t.Ppv], [t.Ppv, t.Pvv]])
+        joint = self._joint
+        if joint is not None:
+            return joint[0][:2].copy(), joint[1][:2, :2].copy()
         s = self._state
         if s is None:
             return None
@@ -172,10 +187,11 @@ class PaperEkf:
     def scale_estimate(self) -> tuple[float, float] | None:
         """(s, sigma_s) of the person's scale; None without `scale.enabled` or before
         initialisation."""
-        t = self._state3
-        if t is None:
+        joint = self._joint
+        if joint is None:
             return None
-        return t.s, math.sqrt(t.Pss)
+        s = self._layout.s
+        return float(joint[0][s]), math.sqrt(float(joint[1][s, s]))
 
     # --- the Estimator protocol -------------------------------------------------------------
 
@@ -205,7 +221,7 @@ class PaperEkf:
         self._gate.reset()
         self._jump.reset()
         self._state = None
-        self._state3 = None
+        self._joint = None
         self._previous_keypoint_m = None
         self._last = None
 
@@ -219,7 +235,7 @@ class PaperEkf:
         keypoint_scale = None
         if self._scaled:
             new_target = self._target.changed(measurement.track_id)  # called on every frame
-            if new_target and self._state3 is not None and self.config.scale.reset == "new_track":
+            if new_target and self._joint is not None and self.config.scale.reset == "new_track":
                 self._reset_scale()
             # The keypoint cross-check judges the calibrated keypoint s kp (the prior's s
             # before the first frame, and after a reset on a new target).
@@ -238,8 +254,8 @@ class PaperEkf:
                 self.track_restarts += 1
                 self._forget_track()
             self._last_reading_t_ns = t_ns
-        if self._scaled:
-            estimate = self._update_scaled(t_ns, dt_s, readings, travel_m)
+        if self._joint_filter:
+            estimate = self._update_joint(t_ns, dt_s, readings, travel_m)
         elif self._state is None:
             estimate = self._initialise(t_ns, readings)
         else:
@@ -290,7 +306,7 @@ class PaperEkf:
         self.stats.depth_used += depth_used
         self.stats.keypoint_used += keypoint_used
         self._state = s
-        return _estimate(t_ns, s, depth_used, keypoint_used, False)
+        return _estimate(t_ns, s, None, depth_used, keypoint_used, False)
 
     def _step(self, t_ns: int, dt_s: float, r: Readings, s: _State, travel_m: float) -> Estimate:
         s, keypoint_used = self._predict(dt_s, r, s, travel_m)
@@ -334,7 +350,7 @@ class PaperEkf:
         self.stats.depth_used += depth_used
         self.stats.keypoint_used += keypoint_used
         self._state = s
-        return _estimate(t_ns, s, depth_used, keypoint_used, depth_gated)
+        return _estimate(t_ns, s, None, depth_used, keypoint_used, depth_gated)
 
     def _predict(
         self, dt_s: float, r: Readings, s: _State, travel_m: float = 0.0
@@ -374,174 +390,134 @@ class PaperEkf:
         self._forget_track()
         self._last_reading_t_ns = t_ns
 
-    # --- the three-state filter [p, v, s] (`scale.enabled`) ---------------------------------
+    # --- the filter on the shared layout [p, v, s] (`scale.enabled`) ------------------------
 
     def _reset_scale(self) -> None:
         """s back to its prior, uncorrelated with [p, v] (a new person)."""
-        assert self._state3 is not None
+        assert self._joint is not None
         cfg = self.config.scale
-        self._state3 = self._state3._replace(
-            s=cfg.initial, Pps=0.0, Pvs=0.0, Pss=cfg.initial_sigma * cfg.initial_sigma
-        )
+        x, P = self._joint[0].copy(), self._joint[1].copy()
+        s = self._layout.s
+        x[s] = cfg.initial
+        P[s, :] = 0.0
+        P[:, s] = 0.0
+        P[s, s] = cfg.initial_sigma * cfg.initial_sigma
+        self._joint = x, P
         self.stats.scale_resets += 1
 
-    def _update_scaled(
+    def _correct_joint(
+        self, x: Vector, P: Matrix, h: Vector, y: float, R: float, teach: bool
+    ) -> tuple[Vector, Matrix] | None:
+        """`state.correct` with the scale frozen unless this frame `teach`es it; None when the
+        result is not a usable state (the caller counts the reading)."""
+        frozen = self._layout.s if self._layout.scaled and not teach else None
+        out = correct(x, P, h, y, R, frozen=frozen)
+        if out is None or not self._layout.valid(*out):
+            return None
+        return out
+
+    def _update_joint(
         self, t_ns: int, dt_s: float | None, r: Readings, travel_m: float
     ) -> Estimate:
+        """The filter on the shared layout (`scale.enabled`, `depth_bias.enabled`)."""
         cfg, scale_cfg = self.config.ekf, self.config.scale
-        s0, var_s0 = scale_cfg.initial, scale_cfg.initial_sigma * scale_cfg.initial_sigma
+        layout = self._layout
+        prior_s = (scale_cfg.initial, scale_cfg.initial_sigma * scale_cfg.initial_sigma)
         P0_pp, P0_vv = cfg.initial_variance_m2, cfg.initial_rate_variance_m2ps2
         depth_used = keypoint_used = depth_gated = teach = False
-        x = self._state3
-        if x is None:
+        # The depth bias's prior (0 without it).
+        var_b = self.config.depth_noise.overshoot_sigma_per_m**2 if layout.biased else 0.0
+        if self._joint is None:
             if r.depth_m is not None and r.depth_sigma_m is not None:
-                x = _State3(r.depth_m, 0.0, s0, P0_pp, 0.0, 0.0, P0_vv, 0.0, var_s0)
+                x, P = layout.prior(r.depth_m, P0_pp, P0_vv, prior_s, var_b=var_b)
                 self._gate.accept(t_ns, r.depth_m, 0.0, P0_pp + _square(r.depth_sigma_m))
                 depth_used = True
-                teach = teaches_scale(scale_cfg, r.depth_m, r.teaches)
+                teach = layout.scaled and teaches_scale(scale_cfg, r.depth_m, r.teaches)
             elif r.keypoint_m is not None:
                 kp = r.keypoint_m
+                s0, var_s0 = prior_s if layout.scaled else (1.0, 0.0)
                 # p0 = s0 kp: Var p0 = P0_pp + kp^2 Var s, Cov(p0, s) = kp Var s.
-                x = _State3(
-                    s0 * kp,
-                    0.0,
-                    s0,
+                p0 = s0 * kp
+                x, P = layout.prior(
+                    p0,
                     P0_pp + kp * kp * var_s0,
-                    0.0,
-                    kp * var_s0,
                     P0_vv,
-                    0.0,
-                    var_s0,
+                    prior_s,
+                    cov_ps=kp * var_s0,
+                    var_b=var_b,
                 )
                 self.stats.keypoint_used += 1
-                self._state3 = x
-                return _estimate(t_ns, x, False, True, False)
+                self._joint = x, P
+                return _estimate(t_ns, x, P, False, True, False)
             else:
                 return Estimate.uninitialized(t_ns)
         else:
             assert dt_s is not None
+            x_prev, P_prev = self._joint
             q_p, q_v = self._q(dt_s)
             rw = scale_cfg.random_walk_sigma_per_sqrt_s
-            x = _predict3(x, dt_s, q_p, q_v, rw * rw * dt_s, travel_m)
+            bias = (1.0, 0.0)
+            if layout.biased:
+                sigma_b = self.config.depth_noise.overshoot_sigma_per_m
+                bias = bias_step(self.config.depth_bias, sigma_b, dt_s)
+            step = layout.step(dt_s, np.diag([q_p, q_v]), travel_m, rw * rw * dt_s, bias=bias)
+            x, P = predict(x_prev, P_prev, step)
             if r.depth_m is not None and r.depth_sigma_m is not None:
                 R = _square(r.depth_sigma_m)
-                y = r.depth_m - x.p
-                if self._gate.accept(t_ns, r.depth_m, y, x.Ppp + R):
-                    teach = teaches_scale(scale_cfg, r.depth_m, r.teaches)
-                    corrected = _correct3(x, 1.0, 0.0, y, R, freeze_scale=not teach)
+                # h(x) = p (+ b (p - start)+) linearised at the prediction.
+                h_depth, predicted_depth = layout.depth_row(x)
+                y = r.depth_m - predicted_depth
+                if self._gate.accept(t_ns, r.depth_m, y, float(h_depth @ P @ h_depth) + R):
+                    teach = layout.scaled and teaches_scale(scale_cfg, r.depth_m, r.teaches)
+                    corrected = self._correct_joint(x, P, h_depth, y, R, teach)
                     if corrected is None:
                         self.stats.invalid_depths += 1
                         teach = False
                     else:
-                        x, depth_used = corrected, True
+                        (x, P), depth_used = corrected, True
                 else:
                     depth_gated = True
-            if self._jump.frame(r, depth_gated, (x.s, math.sqrt(x.Pss)), (x.p, x.Ppp)):
+            scale = None
+            if layout.scaled:
+                scale = (float(x[layout.s]), math.sqrt(float(P[layout.s, layout.s])))
+            if self._jump.frame(r, depth_gated, scale, (float(x[0]), float(P[0, 0]))):
                 self._restart(t_ns)
-                return self._update_scaled(t_ns, None, r, travel_m)
+                return self._update_joint(t_ns, None, r, travel_m)
             self.stats.depth_gated += depth_gated
         if r.keypoint_m is not None and r.keypoint_sigma_m is not None:
             # h(x) = p / s linearised at the current x (after the depth correction).
-            dh_dp, dh_ds = keypoint_jacobian(x.p, x.s)
-            y = r.keypoint_m - keypoint_model(x.p, x.s)
-            R = _square(r.keypoint_sigma_m)
-            corrected = _correct3(x, dh_dp, dh_ds, y, R, freeze_scale=not teach)
+            h, predicted_kp = layout.keypoint_row(x)
+            y = r.keypoint_m - predicted_kp
+            corrected = self._correct_joint(x, P, h, y, _square(r.keypoint_sigma_m), teach)
             if corrected is None:
                 self.stats.invalid_keypoints += 1
             else:
-                x, keypoint_used = corrected, True
+                (x, P), keypoint_used = corrected, True
         self.stats.depth_used += depth_used
         self.stats.keypoint_used += keypoint_used
-        self._state3 = x
-        return _estimate(t_ns, x, depth_used, keypoint_used, depth_gated)
-
-
-class _State3(NamedTuple):
-    """x = [p, v, s] and the symmetric 3x3 P as scalars (`scale.enabled`)."""
-
-    p: float  # distance, m
-    v: float  # person's own rate, m/s
-    s: float  # scale, 1
-    Ppp: float
-    Ppv: float
-    Pps: float
-    Pvv: float
-    Pvs: float
-    Pss: float
-
-
-_MIN_SCALE = 1e-3  # a correction that leaves s below this is rejected (s must stay > 0)
-
-
-def _predict3(
-    x: _State3, dt_s: float, q_p: float, q_v: float, q_s: float, travel_m: float
-) -> _State3:
-    """x^- = F x + [travel, 0, 0], P^- = F P F^T + diag(q_p, q_v, q_s),
-    F = [[1, dt, 0], [0, 1, 0], [0, 0, 1]], written out."""
-    Ppv_dt = x.Ppv + dt_s * x.Pvv
-    return _State3(
-        x.p + dt_s * x.v + travel_m,
-        x.v,
-        x.s,
-        x.Ppp + dt_s * (x.Ppv + Ppv_dt) + q_p,  # P_pp + 2 dt P_pv + dt^2 P_vv + q_p
-        Ppv_dt,
-        x.Pps + dt_s * x.Pvs,
-        x.Pvv + q_v,
-        x.Pvs,
-        x.Pss + q_s,
-    )
-
-
-def _correct3(
-    x: _State3, h_p: float, h_s: float, y: float, R: float, *, freeze_scale: bool
-) -> _State3 | None:
-    """Scalar correction of [p, v, s] with the row H = [h_p, 0, h_s], innovation y, variance R.
-
-    `freeze_scale`: Schmidt-Kalman consider update, the gain's s row set to 0 (s unchanged).
-    P' = P - K g^T - g K^T + S K K^T with g = P H^T, S = H P H^T + R: the Joseph form
-    (I - K H) P (I - K H)^T + K R K^T multiplied out, right for any gain K, symmetric by
-    construction. None when the result is not finite, P_pp or P_ss is not positive or s
-    would not stay positive (the caller counts the reading).
-    """
-    if not math.isfinite(R):
-        return None
-    g_p = x.Ppp * h_p + x.Pps * h_s  # g = P H^T
-    g_v = x.Ppv * h_p + x.Pvs * h_s
-    g_s = x.Pps * h_p + x.Pss * h_s
-    S = h_p * g_p + h_s * g_s + R
-    k_p, k_v = g_p / S, g_v / S
-    k_s = 0.0 if freeze_scale else g_s / S
-
-    def term(P_ij: float, k_i: float, g_i: float, k_j: float, g_j: float) -> float:
-        return P_ij - k_i * g_j - g_i * k_j + S * k_i * k_j
-
-    out = _State3(
-        x.p + k_p * y,
-        x.v + k_v * y,
-        x.s + k_s * y,
-        term(x.Ppp, k_p, g_p, k_p, g_p),
-        term(x.Ppv, k_p, g_p, k_v, g_v),
-        term(x.Pps, k_p, g_p, k_s, g_s),
-        term(x.Pvv, k_v, g_v, k_v, g_v),
-        term(x.Pvs, k_v, g_v, k_s, g_s),
-        term(x.Pss, k_s, g_s, k_s, g_s),
-    )
-    if not all(math.isfinite(value) for value in out):
-        return None
-    if out.Ppp <= 0.0 or out.Pss <= 0.0 or out.s < _MIN_SCALE:
-        return None
-    return out
+        self._joint = x, P
+        return _estimate(t_ns, x, P, depth_used, keypoint_used, depth_gated)
 
 
 def _estimate(
-    t_ns: int, s: _State | _State3, depth_used: bool, keypoint_used: bool, depth_gated: bool
+    t_ns: int,
+    x: _State | Vector,
+    P: Matrix | None,
+    depth_used: bool,
+    keypoint_used: bool,
+    depth_gated: bool,
 ) -> Estimate:
-    """The estimate of a 2- or 3-state EKF (both carry p, v and Ppp)."""
+    """The estimate of the scalar [p, v] filter (`P` None) or of a joint (x, P)."""
+    if isinstance(x, _State):
+        p, v, var = x.p, x.v, x.Ppp
+    else:
+        assert P is not None
+        p, v, var = float(x[0]), float(x[1]), float(P[0, 0])
     return Estimate(
         t_ns=t_ns,
-        distance_m=s.p,
-        rate_mps=s.v,
-        variance_m2=s.Ppp,
+        distance_m=p,
+        rate_mps=v,
+        variance_m2=var,
         depth_used=depth_used,
         keypoint_used=keypoint_used,
         depth_gated=depth_gated,

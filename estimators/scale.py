@@ -42,11 +42,11 @@ def readings_config(config: EstimatorConfig) -> EstimatorConfig:
     """The config whose noise models the `MeasurementGuard` applies: with the scale estimated,
     the keypoint's relative sigma is `scale.keypoint_relative` (see `ScaleConfig`)."""
     rel = config.scale.keypoint_relative
-    if not config.scale.enabled or rel is None:
-        return config
-    return dataclasses.replace(
-        config, keypoint_noise=dataclasses.replace(config.keypoint_noise, relative=rel)
-    )
+    if config.scale.enabled and rel is not None:
+        config = dataclasses.replace(
+            config, keypoint_noise=dataclasses.replace(config.keypoint_noise, relative=rel)
+        )
+    return config
 
 
 def teaches_scale(config: ScaleConfig, depth_used_m: float | None, teaches: bool = True) -> bool:

@@ -65,6 +65,12 @@ estimator:
   # estimated online (EKF: needs ekf.variant keypoint_measurement), and the drone's own
   # velocity along the camera axis as a known input of the motion model.
   use_ego_velocity: false
+  depth_bias:
+    # The depth camera's overshoot per metre past depth_noise.overshoot_start_m as a state
+    # b (a reading is p + b (p - start)+, prior N(0, overshoot_sigma_per_m^2)), taught by
+    # the keypoint (docs/depth-bias.md).
+    enabled: false
+    tau_s: 3.0               # its correlation time: the slope changes with the range
   scale:
     # Off: on the development worlds it lowers the smoother's open-loop RMSE in every
     # scenario (held_out --development: 28 of issue 14's 46 targets against 26), but in the

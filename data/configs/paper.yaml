@@ -14,6 +14,8 @@ estimator:
     restart_after: 0     # beyond the paper (a jump of both sensors restarts): off
   keypoint_check:
     enabled: false       # beyond the paper: off, as published
+  depth_bias:
+    enabled: false       # beyond the paper (the overshoot as an estimated state): off
   keypoint_derivative:   # Algorithm 1's S-H derivative filter (off: the baseline rule chose without it; its effect: bench/results/sh-filter/)
     enabled: false
     max_rate_mps: 3.0

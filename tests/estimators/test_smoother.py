@@ -29,7 +29,8 @@ from estimators.config import (
 )
 from estimators.errors import StampError
 from estimators.records import Estimate, Measurement
-from estimators.smoother import FixedLagSmoother, motion_factor, whitened_motion
+from estimators.smoother import FixedLagSmoother, motion_factor, whitened_motion, whitening
+from estimators.state import StateLayout
 
 Array = NDArray[np.float64]
 FRAME_NS = 33_333_333  # 30 Hz
@@ -201,7 +202,8 @@ def test_motion_factor_is_linear_in_absolute_coordinates_wherever_linearised() -
     from gtsam.symbol_shorthand import X
 
     dt = 1 / 30
-    factor = motion_factor(X(0), X(1), dt, 1.0)
+    step = StateLayout().step(dt, reference_q(dt))
+    factor = motion_factor(X(0), X(1), step, whitening(dt, 1.0, step.Q))
     rng = np.random.default_rng(0)
     F = np.array([[1.0, dt], [0.0, 1.0]])
     Qinv = np.linalg.inv(reference_q(dt))
@@ -701,7 +703,7 @@ def test_smoothed_variance_recursion_equals_gtsams_marginals(robust: str) -> Non
             solver.marginalCovariance(X(smoother._key))[0, 0], rel=1e-9
         )
         if est.smoothed is not None:
-            oldest = smoother._window[0].key
+            oldest = smoother._window.oldest.key
             assert est.smoothed.variance_m2 == pytest.approx(
                 solver.marginalCovariance(oldest)[0, 0], rel=1e-7
             )

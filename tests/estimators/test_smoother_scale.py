@@ -204,9 +204,9 @@ def test_covariance_recursion_equals_gtsams_marginals(robust: str) -> None:
             joint[1], solver.marginalCovariance(X(smoother._key)), rtol=1e-7, atol=1e-12
         )
         if est.smoothed is not None:
-            oldest = smoother._window[0].key
+            oldest = smoother._window.oldest.key
             np.testing.assert_allclose(
-                smoother._smoothed_P[0], solver.marginalCovariance(oldest), rtol=1e-6, atol=1e-12
+                smoother._covariances.smoothed[0], solver.marginalCovariance(oldest), rtol=1e-6, atol=1e-12
             )
             checked += 1
     assert checked > 150 and smoother.stats.scale_resets == 1
@@ -447,8 +447,8 @@ def test_long_run_keeps_the_recursion_exact_without_recoveries() -> None:
             assert est.smoothed is not None
             solver = smoother._solver
             assert isinstance(solver, gtsam.IncrementalFixedLagSmoother)
-            marginal = solver.marginalCovariance(smoother._window[0].key)
-            worst = max(worst, float(np.max(np.abs(smoother._smoothed_P[0] - marginal))))
+            marginal = solver.marginalCovariance(smoother._window.oldest.key)
+            worst = max(worst, float(np.max(np.abs(smoother._covariances.smoothed[0] - marginal))))
     assert worst < 1e-10
     assert smoother.stats.solver_recoveries == 0
     scale = smoother.scale_estimate

@@ -1,0 +1,141 @@
+"""The frames in the smoother's window and the covariance recursion over them.
+
+`Window` mirrors the keys the GTSAM smoother still holds (it marginalises those stamped
+before newest - lag) and counts the frames that leave it without being reported as smoothed
+(`stats.smoothed_skipped`). `WindowCovariances` carries every window frame's smoothed
+covariance to the newest frame, so that the oldest frame's is known without
+`marginalCovariance` on it, which recomputes the Bayes-tree shortcuts of the whole window
+(O(window), about half the update time at a 1 s lag).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from estimators.base import EstimatorStats
+from estimators.smoother.factors import Row
+from estimators.state import Step
+
+__all__ = ["Frame", "Window", "WindowCovariances"]
+
+Matrix = NDArray[np.float64]
+
+
+class Frame(NamedTuple):
+    key: int
+    t_s: float
+    t_ns: int
+    ego_mps: float = 0.0  # the frame's ego velocity (`use_ego_velocity`), m/s
+
+
+class Window:
+    """The frames in the window, oldest first, and the bookkeeping of what was reported."""
+
+    def __init__(self, stats: EstimatorStats) -> None:
+        self.stats = stats
+        self.frames: deque[Frame] = deque()
+        self.full = False  # the window has reached its lag once
+        # The stamp of the newest frame reported as smoothed, and the frames counted when a
+        # window was dropped, uncounted if the rebuilt window takes them back (a reseed,
+        # the retried frame).
+        self.reported_t_ns: int | None = None
+        self._dropped_unreported: set[int] = set()
+
+    @property
+    def oldest(self) -> Frame:
+        return self.frames[0]
+
+    @property
+    def stamps_ns(self) -> list[int]:
+        return [frame.t_ns for frame in self.frames]
+
+    def append(self, frame: Frame) -> None:
+        """Put `frame` in the window; a frame counted unreported when an earlier window was
+        dropped and now taken back is uncounted."""
+        if frame.t_ns in self._dropped_unreported:
+            self._dropped_unreported.discard(frame.t_ns)
+            self.stats.smoothed_skipped -= 1
+        self.frames.append(frame)
+
+    def settle(self) -> None:
+        """A frame solved in this window: frames dropped with an earlier one cannot come
+        back now."""
+        self._dropped_unreported.clear()
+
+    def pop_before(self, cutoff_s: float) -> int:
+        """Drop the frames stamped before `cutoff_s` (as the GTSAM smoothers marginalise
+        them, with the same double arithmetic); the number dropped. Only the oldest frame is
+        ever reported: when the cutoff crosses two frames in one update, the second leaves
+        unreported."""
+        popped = 0
+        while self.frames[0].t_s < cutoff_s:
+            self._count_unreported(self.frames.popleft())
+            popped += 1
+            self.full = True
+        return popped
+
+    def clear(self) -> None:
+        """Forget the window, counting the frames never reported as smoothed."""
+        for frame in self.frames:
+            if self._count_unreported(frame):
+                self._dropped_unreported.add(frame.t_ns)
+        self.frames.clear()
+        self.full = False
+
+    def forget(self) -> None:
+        """`clear`, and forget what was reported (a new track)."""
+        self.clear()
+        self.reported_t_ns = None
+        self._dropped_unreported.clear()
+
+    def _count_unreported(self, frame: Frame) -> bool:
+        reported = self.reported_t_ns
+        if reported is not None and frame.t_ns <= reported:
+            return False
+        self.stats.smoothed_skipped += 1
+        return True
+
+
+class WindowCovariances:
+    """P_{j|k} and Cov(x_j, x_k | readings to k) for every frame j in the window, oldest
+    first, shape (n, d, d).
+
+    The factors are linear once linearised (see `FixedLagSmoother._add_depth`), so the
+    recursion is exact: with C_j = Cov(x_j, x_k), the prediction gives Cov(x_j, x_{k+1}) =
+    C_j F^T; the frame's readings of rows H with S = H P^- H^T + diag(R) and G_j = C_j H^T
+    remove G_j S^-1 G_j^T from P_{j|k} and G_j S^-1 (P^- H^T)^T from C_j.
+    `tests/estimators/test_smoother.py` checks it against GTSAM's own marginals.
+    """
+
+    def __init__(self, dim: int) -> None:
+        self.smoothed = np.zeros((0, dim, dim))
+        self.cross = np.zeros((0, dim, dim))
+
+    def start(self, P: Matrix) -> None:
+        """A window of one frame with covariance `P`."""
+        self.smoothed = P[None].copy()
+        self.cross = P[None].copy()
+
+    def advance(self, step: Step, rows: list[Row], P_online: Matrix, popped: int) -> None:
+        """Carry the window over `step` and this frame's readings `rows`, drop the `popped`
+        oldest frames and append the newest, whose covariance is GTSAM's marginal
+        `P_online`: carried from frame to frame the recursion's rounding would grow (the
+        scale's variance is ~1e-6 of p's and the keypoint row couples them), so it only
+        carries each frame over the window, from an exact start."""
+        F = step.F
+        Ps, Cs = self.smoothed, self.cross @ F.T
+        finite = [(h, R) for h, R in rows if np.isfinite(R)]
+        if finite:
+            P_pred = F @ Ps[-1] @ F.T + step.Q
+            H = np.array([h for h, _ in finite])
+            PHt = P_pred @ H.T
+            S_inv = np.linalg.inv(H @ PHt + np.diag([R for _, R in finite]))
+            GS = Cs @ H.T @ S_inv
+            Ps = Ps - GS @ (Cs @ H.T).transpose(0, 2, 1)
+            Cs = Cs - GS @ PHt.T
+        self.smoothed = np.concatenate((Ps[popped:], P_online[None]))
+        self.cross = np.concatenate((Cs[popped:], P_online[None]))

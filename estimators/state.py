@@ -1,0 +1,228 @@
+"""The state layout the EKF and the smoother share: which components the state holds, and
+the motion and reading models on it, written once for every layout.
+
+Components, in this order: p (the C-B distance, m), v (its rate, m/s: the person's own with
+`use_ego_velocity`), then with `scale.enabled` s (the person's scale, 1; docs/scale-and-
+ego.md), then with `depth_bias.enabled` b (the depth camera's overshoot per metre past its
+start, m/m: a depth reading is p + b (p - start)+; docs/depth-bias.md). An estimator asks
+its `StateLayout` for the index of a component, the interval's `Step` (F, Q and the known
+input u of x_k = F x_{k-1} + u + w, w ~ N(0, Q)) and the row of a reading; the Kalman algebra
+(`predict`, `correct`) is the same for every layout. The [p, v] block of Q is the
+estimator's own (the paper's diagonal Q for the EKF, white acceleration for the smoother);
+every further component is independent of the others: the scale a random walk, the bias a
+first-order Gauss-Markov process (`bias_step`). The readings are linearised where the
+estimator says (`keypoint_row`, `depth_row`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from estimators.config import DepthBiasConfig, EstimatorConfig
+from estimators.scale import keypoint_jacobian, keypoint_model
+
+__all__ = [
+    "MIN_SCALE",
+    "P",
+    "StateLayout",
+    "Step",
+    "V",
+    "bias_step",
+    "correct",
+    "predict",
+]
+
+Vector = NDArray[np.float64]
+Matrix = NDArray[np.float64]
+
+P, V = 0, 1  # the indices of the distance and its rate, in every layout
+# A correction that leaves the scale below this is rejected (s must stay > 0 for p / s).
+MIN_SCALE = 1e-3
+
+
+class Step(NamedTuple):
+    """One interval's motion model x_k = F x_{k-1} + u + w, w ~ N(0, Q)."""
+
+    F: Matrix  # (n, n)
+    Q: Matrix  # (n, n), block-diagonal: the [p, v] block, then one variance per component
+    u: Vector  # (n,): the camera's travel on p (m); a reset component's new prior mean
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """Which components the state holds: [p, v], then s with `scaled`, then b with `biased`."""
+
+    scaled: bool = False
+    biased: bool = False
+    bias_start_m: float = 4.0  # where the depth's overshoot starts (`overshoot_start_m`)
+
+    @classmethod
+    def of(cls, config: EstimatorConfig) -> StateLayout:
+        """The layout `config` asks for."""
+        return cls(
+            scaled=config.scale.enabled,
+            biased=config.depth_bias.enabled,
+            bias_start_m=config.depth_noise.overshoot_start_m,
+        )
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The components' names in state order."""
+        return ("p", "v") + ("s",) * self.scaled + ("b",) * self.biased
+
+    @property
+    def dim(self) -> int:
+        """The number of components."""
+        return len(self.names)
+
+    @property
+    def s(self) -> int:
+        """The index of the scale (only with `scaled`)."""
+        if not self.scaled:
+            raise ValueError("this state holds no scale")
+        return 2
+
+    @property
+    def b(self) -> int:
+        """The index of the depth bias (only with `biased`)."""
+        if not self.biased:
+            raise ValueError("this state holds no depth bias")
+        return 2 + self.scaled
+
+    def on_p(self, value: float) -> Vector:
+        """The vector with `value` on p and 0 elsewhere (a reading's row, a prior's mean)."""
+        out = np.zeros(self.dim)
+        out[P] = value
+        return out
+
+    def step(
+        self,
+        dt_s: float,
+        Q_pv: Matrix,
+        travel_m: float = 0.0,
+        var_s: float = 0.0,
+        reset_s: float | None = None,
+        bias: tuple[float, float] = (1.0, 0.0),
+    ) -> Step:
+        """The motion over `dt_s` seconds: constant velocity on [p, v] with the process noise
+        `Q_pv` (2x2) and the camera's `travel_m` as a known input on p; the scale a random
+        walk with variance `var_s`, or with `reset_s` (a new person) a fresh draw
+        s_k ~ N(reset_s, var_s) that does not depend on s_{k-1}; the depth bias
+        b_k = phi b_{k-1} + w, Var w = q with `bias` = (phi, q) (`bias_step`)."""
+        n = self.dim
+        F = np.eye(n)
+        F[P, V] = dt_s
+        Q = np.zeros((n, n))
+        Q[:2, :2] = Q_pv
+        u = self.on_p(travel_m)
+        if self.scaled:
+            Q[2, 2] = var_s
+            if reset_s is not None:
+                F[2, 2] = 0.0
+                u[2] = reset_s
+        if self.biased:
+            F[self.b, self.b], Q[self.b, self.b] = bias
+        return Step(F, Q, u)
+
+    def depth_row(self, x: Vector) -> tuple[Vector, float]:
+        """(H, h(x)) of a depth reading at `x`: h = p, H = e_p; with `biased`
+        h = p + b g(p), g(p) = max(p - start, 0), H = [1 + b g'(p), 0, .., g(p)]."""
+        h = self.on_p(1.0)
+        p = float(x[P])
+        if not self.biased:
+            return h, p
+        b = float(x[self.b])
+        excess = p - self.bias_start_m
+        if excess <= 0.0:
+            return h, p
+        h[P] = 1.0 + b
+        h[self.b] = excess
+        return h, p + b * excess
+
+    def prior(
+        self,
+        p_m: float,
+        var_p: float,
+        var_v: float,
+        scale: tuple[float, float] = (1.0, 0.0),
+        cov_ps: float = 0.0,
+        var_b: float = 0.0,
+    ) -> tuple[Vector, Matrix]:
+        """A first state: p ~ N(`p_m`, `var_p`), v ~ N(0, `var_v`), s ~ N(*`scale`) with
+        Cov(p, s) = `cov_ps`, b ~ N(0, `var_b`) (the components this layout holds)."""
+        x = self.on_p(p_m)
+        P_ = np.zeros((self.dim, self.dim))
+        P_[P, P], P_[V, V] = var_p, var_v
+        if self.scaled:
+            x[2], P_[2, 2] = scale
+            P_[P, 2] = P_[2, P] = cov_ps
+        if self.biased:
+            P_[self.b, self.b] = var_b
+        return x, P_
+
+    def keypoint_row(self, x: Vector) -> tuple[Vector, float]:
+        """(H, h(x)) of the keypoint reading at `x`: h = p / s, H = [1/s, 0, -p/s^2] (0 on b)
+        with the scale (`scale.keypoint_model`), else h = p, H = [1, 0] (0 on b)."""
+        if not self.scaled:
+            return self.on_p(1.0), float(x[P])
+        p, s = float(x[P]), float(x[2])
+        h = np.zeros(self.dim)
+        h[P], h[2] = keypoint_jacobian(p, s)
+        return h, keypoint_model(p, s)
+
+    def valid(self, x: Vector, P_: Matrix) -> bool:
+        """A usable state: finite, positive variances of p and v (and s), a scale of at least
+        `MIN_SCALE`."""
+        if not (np.isfinite(x).all() and np.isfinite(P_).all()):
+            return False
+        if not (P_[P, P] > 0.0 and P_[V, V] > 0.0):
+            return False
+        if self.biased and not P_[self.b, self.b] > 0.0:
+            return False
+        return not self.scaled or (P_[2, 2] > 0.0 and x[2] >= MIN_SCALE)
+
+
+def bias_step(config: DepthBiasConfig, sigma_per_m: float, dt_s: float) -> tuple[float, float]:
+    """(phi, q) of the depth bias over `dt_s`: a first-order Gauss-Markov process with
+    phi = exp(-dt / tau) and stationary sigma `sigma_per_m` (its prior), q = (1 - phi^2)
+    sigma^2: while the person is within the start nothing observes b and it returns to its
+    prior; the overshoot's shape is not linear, so the slope it has changes with the range."""
+    phi = math.exp(-dt_s / config.tau_s)
+    return phi, (1.0 - phi * phi) * sigma_per_m * sigma_per_m
+
+
+def predict(x: Vector, P_: Matrix, step: Step) -> tuple[Vector, Matrix]:
+    """x^- = F x + u, P^- = F P F^T + Q."""
+    F = step.F
+    return F @ x + step.u, F @ P_ @ F.T + step.Q
+
+
+def correct(
+    x: Vector, P_: Matrix, h: Vector, y: float, R: float, frozen: int | None = None
+) -> tuple[Vector, Matrix] | None:
+    """Kalman correction with one linear reading of row `h`, innovation `y`, variance `R`.
+
+    `frozen`: a component held as a consider parameter (Schmidt-Kalman: its gain row is 0,
+    so the reading does not move it; the covariance still carries its uncertainty).
+    P' = P - K g^T - g K^T + S K K^T with g = P h, S = h^T g + R: the Joseph form
+    (I - K h^T) P (I - K h^T)^T + K R K^T multiplied out, right for any gain, and exactly
+    symmetric for a symmetric P. None when R or the result is not finite.
+    """
+    if not math.isfinite(R):
+        return None
+    g = P_ @ h
+    S = float(h @ g) + R
+    K = g / S
+    if frozen is not None:
+        K[frozen] = 0.0
+    Kg = np.outer(K, g)
+    P_new = P_ - (Kg + Kg.T) + S * np.outer(K, K)  # Kg + Kg^T is exactly symmetric
+    x_new = x + K * y
+    if not (np.isfinite(x_new).all() and np.isfinite(P_new).all()):
+        return None
+    return x_new, P_new
