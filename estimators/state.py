@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
@@ -70,15 +71,22 @@ class StateLayout:
             bias_start_m=config.depth_noise.overshoot_start_m,
         )
 
-    @property
+    @cached_property
     def names(self) -> tuple[str, ...]:
         """The components' names in state order."""
         return ("p", "v") + ("s",) * self.scaled + ("b",) * self.biased
 
-    @property
+    @cached_property
     def dim(self) -> int:
         """The number of components."""
         return len(self.names)
+
+    @cached_property
+    def unit_p(self) -> Vector:
+        """The row of a reading of p alone, e_p (read-only)."""
+        row = self.on_p(1.0)
+        row.flags.writeable = False
+        return row
 
     @property
     def s(self) -> int:
@@ -132,15 +140,14 @@ class StateLayout:
     def depth_row(self, x: Vector) -> tuple[Vector, float]:
         """(H, h(x)) of a depth reading at `x`: h = p, H = e_p; with `biased`
         h = p + b g(p), g(p) = max(p - start, 0), H = [1 + b g'(p), 0, .., g(p)]."""
-        h = self.on_p(1.0)
         p = float(x[P])
         if not self.biased:
-            return h, p
+            return self.unit_p, p
         b = float(x[self.b])
         excess = p - self.bias_start_m
         if excess <= 0.0:
-            return h, p
-        h[P] = 1.0 + b
+            return self.unit_p, p
+        h = self.on_p(1.0 + b)
         h[self.b] = excess
         return h, p + b * excess
 
@@ -169,7 +176,7 @@ class StateLayout:
         """(H, h(x)) of the keypoint reading at `x`: h = p / s, H = [1/s, 0, -p/s^2] (0 on b)
         with the scale (`scale.keypoint_model`), else h = p, H = [1, 0] (0 on b)."""
         if not self.scaled:
-            return self.on_p(1.0), float(x[P])
+            return self.unit_p, float(x[P])
         p, s = float(x[P]), float(x[2])
         h = np.zeros(self.dim)
         h[P], h[2] = keypoint_jacobian(p, s)
@@ -178,7 +185,8 @@ class StateLayout:
     def valid(self, x: Vector, P_: Matrix) -> bool:
         """A usable state: finite, positive variances of p and v (and s), a scale of at least
         `MIN_SCALE`."""
-        if not (np.isfinite(x).all() and np.isfinite(P_).all()):
+        # A sum is finite only if every term is (numpy reductions cost more on tiny arrays).
+        if not math.isfinite(float(x.sum()) + float(P_.sum())):
             return False
         if not (P_[P, P] > 0.0 and P_[V, V] > 0.0):
             return False

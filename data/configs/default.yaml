@@ -73,15 +73,20 @@ estimator:
     tau_s: 3.0               # its correlation time: the slope changes with the range
   scale:
     # Off: on the development worlds it lowers the smoother's open-loop RMSE in every
-    # scenario (held_out --development: 28 of issue 14's 46 targets against 26), but in the
+    # scenario (held_out --development: 30 of issue 14's 46 targets against 26), but in the
     # closed loop walking (bench/follow.py --first-seed 4, the tuning seeds 4-7) the
-    # smoother follows worse with it: set-point RMSE 0.68 against 0.56 m, minimum range
-    # 2.06 against 2.99 m (postures 0.50 against 0.52 m, running 2.02 against 2.08 m).
+    # smoother follows worse with it: set-point RMSE 0.63 against 0.56 m, minimum range
+    # 2.44 against 2.99 m (postures 0.52 against 0.52 m, running 2.03 against 2.08 m).
     enabled: false
     initial: 1.0
     initial_sigma: 0.1
     random_walk_sigma_per_sqrt_s: 0.0005
-    teach_max_depth_m: 4.0   # only depth up to here teaches the scale
+    # Depth up to here teaches the scale: every range of the depth sampling (10 m). Within
+    # 4 m only, the scale sat at its prior while the person stayed far (held_out
+    # --development, scale on: 28 of 46 targets, running 53.3 cm; at every range 30 of 46,
+    # running 41.1 cm, below depth alone; follow tuning seeds walking 0.63 m / 2.44 m against
+    # 0.68 m / 2.06 m). docs/scale-and-ego.md.
+    teach_max_depth_m: 10.0
     teach_max_width_ratio: 0.9  # nor a torso tilted past ~32 deg (shoulder width / S-H length)
     reset: new_track         # new_track | never
     keypoint_relative: 0.03  # keypoint relative sigma once the scale is estimated

@@ -167,7 +167,7 @@ class FixedLagSmoother:
         self._mestimator = mestimator(cfg.robust, cfg.robust_threshold)
         self._solver: gtsam.FixedLagSmoother | None = None
         self._window = Window(self.stats)
-        self._covariances = WindowCovariances(self._layout.dim)
+        self._covariances = WindowCovariances(self._layout.unit_p)
         self._key = -1
         self._t0_ns: int | None = None
         self._x: Vector | None = None
@@ -421,7 +421,8 @@ class FixedLagSmoother:
     def _step(
         self, t_ns: int, t_s: float, dt_s: float, r: Readings, x: Vector, P: Matrix
     ) -> Estimate:
-        x_pred, P_pred = predict(x, P, self._motion(dt_s))
+        step = self._motion(dt_s)  # once per frame: the prediction, the factor, the recursion
+        x_pred, P_pred = predict(x, P, step)
 
         depth_gated = False
         accept_depth = False
@@ -446,11 +447,11 @@ class FixedLagSmoother:
         self.stats.depth_gated += depth_gated
 
         self._keypoint_invalid = False
-        result = self._try_frame(t_ns, t_s, dt_s, r, x_pred, P_pred, accept_depth)
+        result = self._try_frame(t_ns, t_s, dt_s, step, r, x_pred, P_pred, accept_depth)
         if result is None:
             self.stats.solver_recoveries += 1
             self._reseed(x, RECOVERY_INFLATION * P)
-            result = self._try_frame(t_ns, t_s, dt_s, r, x_pred, P_pred, accept_depth)
+            result = self._try_frame(t_ns, t_s, dt_s, step, r, x_pred, P_pred, accept_depth)
         self.stats.invalid_keypoints += self._keypoint_invalid
         if result is None:
             # The rebuilt window failed too: skip this frame's readings, keep the prediction,
@@ -471,6 +472,7 @@ class FixedLagSmoother:
         t_ns: int,
         t_s: float,
         dt_s: float,
+        step: Step,
         r: Readings,
         x_pred: Vector,
         P_pred: Matrix,
@@ -486,7 +488,7 @@ class FixedLagSmoother:
         key_prev = X(self._key)
         key = self._next_key()
         graph = gtsam.NonlinearFactorGraph()
-        for factor in self._motion_factors(key_prev, key, dt_s):
+        for factor in self._motion_factors(key_prev, key, dt_s, step):
             graph.add(factor)
         rows: list[Row] = []
         x_lin, P_lin, teach = x_pred, P_pred, False
@@ -506,7 +508,7 @@ class FixedLagSmoother:
         if keypoint_row is not None:
             rows.append(keypoint_row)
         try:
-            x, P, smoothed = self._solve(graph, key, x_pred, t_s, t_ns, dt_s, rows)
+            x, P, smoothed = self._solve(graph, key, x_pred, t_s, t_ns, step, rows)
         except GTSAM_ERRORS:
             return None
         return x, P, smoothed, depth_var is not None, keypoint_row is not None
@@ -538,9 +540,11 @@ class FixedLagSmoother:
 
     # --- factors --------------------------------------------------------------------------
 
-    def _motion_factors(self, key_prev: int, key: int, dt_s: float) -> list[gtsam.NonlinearFactor]:
-        """The factors linking X(k-1) and X(k) (a method so that tests can break it)."""
-        step = self._motion(dt_s)
+    def _motion_factors(
+        self, key_prev: int, key: int, dt_s: float, step: Step
+    ) -> list[gtsam.NonlinearFactor]:
+        """The factors linking X(k-1) and X(k) over `step` (a method so that tests can
+        break it)."""
         W = whitening(dt_s, self.config.smoother.accel_sigma_mps2, step.Q)
         return [motion_factor(key_prev, key, step, W)]
 
@@ -621,7 +625,7 @@ class FixedLagSmoother:
             self._keypoint_invalid = True
             return None
         graph.add(on_p_prior(key, layout.on_p(mean), 1.0 / variance))
-        return layout.on_p(1.0), variance
+        return layout.unit_p, variance
 
     # --- the solver -------------------------------------------------------------------------
 
@@ -632,12 +636,12 @@ class FixedLagSmoother:
         x_init: Vector,
         t_s: float,
         t_ns: int,
-        dt_s: float | None,
+        step: Step | None,
         rows: list[Row],
     ) -> tuple[Vector, Matrix, SmoothedEstimate | None]:
         """Update the solver with X(k) = `x_init` and `graph`; the online and smoothed answers.
 
-        `dt_s` is the interval from the previous frame (None for a window's first frame) and
+        `step` is the motion from the previous frame (None for a window's first frame) and
         `rows` each reading's (h, R) on the state, for the covariance recursion.
         Raises a GTSAM RuntimeError (or ValueError for a non-finite result).
         """
@@ -658,10 +662,10 @@ class FixedLagSmoother:
         if isinstance(solver, gtsam.IncrementalFixedLagSmoother):
             x = estimate_vector(solver, key)
             P = np.asarray(solver.marginalCovariance(key))  # at the root: cheap
-            if dt_s is None:
+            if step is None:
                 self._covariances.start(P)
             else:
-                self._covariances.advance(self._motion(dt_s), rows, P, popped)
+                self._covariances.advance(step, rows, P, popped)
             if report_smoothed:
                 xs = estimate_vector(solver, oldest.key)
                 Ps = self._covariances.smoothed[0]

@@ -10,6 +10,7 @@ covariance to the newest frame, so that the oldest frame's is known without
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from typing import NamedTuple
 
@@ -22,6 +23,7 @@ from estimators.state import Step
 
 __all__ = ["Frame", "Window", "WindowCovariances"]
 
+Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
 
 
@@ -106,12 +108,15 @@ class WindowCovariances:
 
     The factors are linear once linearised (see `FixedLagSmoother._add_depth`), so the
     recursion is exact: with C_j = Cov(x_j, x_k), the prediction gives Cov(x_j, x_{k+1}) =
-    C_j F^T; the frame's readings of rows H with S = H P^- H^T + diag(R) and G_j = C_j H^T
-    remove G_j S^-1 G_j^T from P_{j|k} and G_j S^-1 (P^- H^T)^T from C_j.
+    C_j F^T; a reading of row h with S = h P^- h^T + R and g_j = C_j h^T removes
+    g_j g_j^T / S from P_{j|k} and g_j (P^- h^T)^T / S from C_j.
     `tests/estimators/test_smoother.py` checks it against GTSAM's own marginals.
     """
 
-    def __init__(self, dim: int) -> None:
+    def __init__(self, unit_p: Vector) -> None:
+        """`unit_p`: the layout's row of a reading of p alone (`StateLayout.unit_p`)."""
+        dim = unit_p.shape[0]
+        self._unit_p = unit_p
         self.smoothed = np.zeros((0, dim, dim))
         self.cross = np.zeros((0, dim, dim))
 
@@ -125,17 +130,24 @@ class WindowCovariances:
         oldest frames and append the newest, whose covariance is GTSAM's marginal
         `P_online`: carried from frame to frame the recursion's rounding would grow (the
         scale's variance is ~1e-6 of p's and the keypoint row couples them), so it only
-        carries each frame over the window, from an exact start."""
+        carries each frame over the window, from an exact start. The readings are applied
+        one after the other (equal to all at once: their errors are independent), each a
+        rank-one update."""
         F = step.F
         Ps, Cs = self.smoothed, self.cross @ F.T
-        finite = [(h, R) for h, R in rows if np.isfinite(R)]
-        if finite:
-            P_pred = F @ Ps[-1] @ F.T + step.Q
-            H = np.array([h for h, _ in finite])
-            PHt = P_pred @ H.T
-            S_inv = np.linalg.inv(H @ PHt + np.diag([R for _, R in finite]))
-            GS = Cs @ H.T @ S_inv
-            Ps = Ps - GS @ (Cs @ H.T).transpose(0, 2, 1)
-            Cs = Cs - GS @ PHt.T
+        P_pred: Matrix | None = None
+        for h, R in rows:
+            if not math.isfinite(R):
+                continue
+            if P_pred is None:
+                P_pred = F @ Ps[-1] @ F.T + step.Q
+            if h is self._unit_p:  # a reading of p alone: columns, not products
+                g, Ph = Cs[:, :, 0], P_pred[:, 0]
+            else:
+                g, Ph = Cs @ h, P_pred @ h  # g (n, d): Cov(x_j, h x_{k+1})
+            S = float(h @ Ph) + R
+            Ps = Ps - g[:, :, None] * g[:, None, :] / S
+            Cs = Cs - g[:, :, None] * Ph[None, None, :] / S
+            P_pred = P_pred - np.outer(Ph, Ph) / S
         self.smoothed = np.concatenate((Ps[popped:], P_online[None]))
         self.cross = np.concatenate((Cs[popped:], P_online[None]))

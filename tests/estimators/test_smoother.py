@@ -30,7 +30,7 @@ from estimators.config import (
 from estimators.errors import StampError
 from estimators.records import Estimate, Measurement
 from estimators.smoother import FixedLagSmoother, motion_factor, whitened_motion, whitening
-from estimators.state import StateLayout
+from estimators.state import StateLayout, Step
 
 Array = NDArray[np.float64]
 FRAME_NS = 33_333_333  # 30 Hz
@@ -367,11 +367,11 @@ class BrokenMotion(FixedLagSmoother):
         self.now_ns = measurement.t_ns
         return super().update(measurement)
 
-    def _motion_factors(self, key_prev: int, key: int, dt_s: float) -> list:  # type: ignore[type-arg]
+    def _motion_factors(self, key_prev: int, key: int, dt_s: float, step: Step) -> list:  # type: ignore[type-arg]
         if self.now_ns == self.break_at_ns and self.times > 0:
             self.times -= 1
             return []
-        return super()._motion_factors(key_prev, key, dt_s)
+        return super()._motion_factors(key_prev, key, dt_s, step)
 
 
 def broken(times: int) -> tuple[BrokenMotion, list[Measurement]]:
