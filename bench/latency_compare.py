@@ -27,9 +27,13 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / "bench" / "results"
 
-# name -> keyword arguments of EstimatorConfig (built in the child, from its own tree).
+# name -> the EstimatorConfig expression (evaluated in the child, with its own tree's classes).
 CONFIGS = {
     "ekf": "EstimatorConfig(kind='ekf')",
+    "ekf, scale": (
+        "EstimatorConfig(kind='ekf', ekf=EkfConfig(variant='keypoint_measurement'), "
+        "scale=ScaleConfig(enabled=True))"
+    ),
     "smoother lag 1 s": "EstimatorConfig(kind='smoother', smoother=SmootherConfig(lag_s=1.0))",
     "smoother lag 1 s, scale": (
         "EstimatorConfig(kind='smoother', smoother=SmootherConfig(lag_s=1.0), "
@@ -41,7 +45,7 @@ CHILD = """
 import json, sys, time
 sys.path.insert(0, {root!r})
 from bench.latency import simulate
-from estimators.config import EstimatorConfig, ScaleConfig, SmootherConfig
+from estimators.config import EkfConfig, EstimatorConfig, ScaleConfig, SmootherConfig
 from estimators.registry import create
 ms, _ = simulate({frames}, 0)
 out = {{}}

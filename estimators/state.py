@@ -218,19 +218,26 @@ def correct(
     `frozen`: a component held as a consider parameter (Schmidt-Kalman: its gain row is 0,
     so the reading does not move it; the covariance still carries its uncertainty).
     P' = P - K g^T - g K^T + S K K^T with g = P h, S = h^T g + R: the Joseph form
-    (I - K h^T) P (I - K h^T)^T + K R K^T multiplied out, right for any gain, and exactly
-    symmetric for a symmetric P. None when R or the result is not finite.
+    (I - K h^T) P (I - K h^T)^T + K R K^T multiplied out, right for any gain (with the
+    optimal gain it is P - g g^T / S), and exactly symmetric for a symmetric P. None when R
+    or the result is not finite.
     """
     if not math.isfinite(R):
         return None
     g = P_ @ h
     S = float(h @ g) + R
-    K = g / S
-    if frozen is not None:
+    if frozen is None:
+        # The optimal gain K = g / S: the Joseph form reduces to P - g g^T / S, exactly
+        # symmetric (g_i g_j = g_j g_i).
+        x_new = x + g * (y / S)
+        P_new = P_ - np.outer(g, g) / S
+    else:
+        K = g / S
         K[frozen] = 0.0
-    Kg = np.outer(K, g)
-    P_new = P_ - (Kg + Kg.T) + S * np.outer(K, K)  # Kg + Kg^T is exactly symmetric
-    x_new = x + K * y
-    if not (np.isfinite(x_new).all() and np.isfinite(P_new).all()):
+        Kg = np.outer(K, g)
+        P_new = P_ - (Kg + Kg.T) + S * np.outer(K, K)  # Kg + Kg^T is exactly symmetric
+        x_new = x + K * y
+    # A sum is finite only if every term is (numpy reductions cost more on tiny arrays).
+    if not math.isfinite(float(x_new.sum()) + float(P_new.sum())):
         return None
     return x_new, P_new
