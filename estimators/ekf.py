@@ -412,7 +412,7 @@ class PaperEkf:
         result is not a usable state (the caller counts the reading)."""
         frozen = self._layout.s if self._layout.scaled and not teach else None
         out = correct(x, P, h, y, R, frozen=frozen)
-        if out is None or not self._layout.valid(*out):
+        if out is None or not self._layout.usable(*out):
             return None
         return out
 
@@ -460,7 +460,8 @@ class PaperEkf:
             if layout.biased:
                 sigma_b = self.config.depth_noise.overshoot_sigma_per_m
                 bias = bias_step(self.config.depth_bias, sigma_b, dt_s)
-            step = layout.step(dt_s, np.diag([q_p, q_v]), travel_m, rw * rw * dt_s, bias=bias)
+            Q_pv = np.array([[q_p, 0.0], [0.0, q_v]])
+            step = layout.step(dt_s, Q_pv, travel_m, rw * rw * dt_s, bias=bias)
             x, P = predict(x_prev, P_prev, step)
             if r.depth_m is not None and r.depth_sigma_m is not None:
                 R = _square(r.depth_sigma_m)

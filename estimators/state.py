@@ -183,11 +183,15 @@ class StateLayout:
         return h, keypoint_model(p, s)
 
     def valid(self, x: Vector, P_: Matrix) -> bool:
-        """A usable state: finite, positive variances of p and v (and s), a scale of at least
-        `MIN_SCALE`."""
+        """A usable state: finite, positive variances of p and v (and s and b), a scale of
+        at least `MIN_SCALE`."""
         # A sum is finite only if every term is (numpy reductions cost more on tiny arrays).
         if not math.isfinite(float(x.sum()) + float(P_.sum())):
             return False
+        return self.usable(x, P_)
+
+    def usable(self, x: Vector, P_: Matrix) -> bool:
+        """`valid` for a state already known to be finite (what `correct` returns)."""
         if not (P_[P, P] > 0.0 and P_[V, V] > 0.0):
             return False
         if self.biased and not P_[self.b, self.b] > 0.0:
@@ -205,9 +209,31 @@ def bias_step(config: DepthBiasConfig, sigma_per_m: float, dt_s: float) -> tuple
 
 
 def predict(x: Vector, P_: Matrix, step: Step) -> tuple[Vector, Matrix]:
-    """x^- = F x + u, P^- = F P F^T + Q."""
-    F = step.F
-    return F @ x + step.u, F @ P_ @ F.T + step.Q
+    """x^- = F x + u, P^- = F P F^T + Q for a `StateLayout.step`: F is diagonal (f_i: 1,
+    phi, or 0 for a reset) but for F[p, v] = dt, so with D = diag(f)
+    (F P F^T)_ij = f_i f_j P_ij + dt (d_ip f_j P_vj + d_jp f_i P_iv) + dt^2 d_ip d_jp P_vv.
+
+    Written out on Python floats: for 2-4 components a numpy call costs more than the
+    arithmetic, and the EKF runs this on every frame."""
+    Fl, Ql, ul = step.F.tolist(), step.Q.tolist(), step.u.tolist()
+    xs, Ps = x.tolist(), P_.tolist()
+    n = len(xs)
+    dt = Fl[P][V]
+    f = [Fl[i][i] for i in range(n)]
+    x_new = [f[i] * xs[i] + ul[i] for i in range(n)]
+    x_new[P] += dt * xs[V]
+    Pv = Ps[V]
+    P_new = [[0.0] * n for _ in range(n)]
+    for i in range(n):
+        Pi, Qi, fi = Ps[i], Ql[i], f[i]
+        for j in range(i, n):
+            value = fi * f[j] * Pi[j] + Qi[j]
+            if i == P:
+                value += dt * f[j] * Pv[j]
+                if j == P:
+                    value += dt * (fi * Pi[V] + dt * Pv[V])
+            P_new[i][j] = P_new[j][i] = value
+    return np.array(x_new), np.array(P_new)
 
 
 def correct(
@@ -219,25 +245,29 @@ def correct(
     so the reading does not move it; the covariance still carries its uncertainty).
     P' = P - K g^T - g K^T + S K K^T with g = P h, S = h^T g + R: the Joseph form
     (I - K h^T) P (I - K h^T)^T + K R K^T multiplied out, right for any gain (with the
-    optimal gain it is P - g g^T / S), and exactly symmetric for a symmetric P. None when R
-    or the result is not finite.
+    optimal gain it is P - g g^T / S). Each entry is computed once for i <= j and mirrored,
+    so P' is exactly symmetric. None when R or the result is not finite. On Python floats,
+    as `predict`.
     """
     if not math.isfinite(R):
         return None
-    g = P_ @ h
-    S = float(h @ g) + R
-    if frozen is None:
-        # The optimal gain K = g / S: the Joseph form reduces to P - g g^T / S, exactly
-        # symmetric (g_i g_j = g_j g_i).
-        x_new = x + g * (y / S)
-        P_new = P_ - np.outer(g, g) / S
-    else:
-        K = g / S
+    hs, xs, Ps = h.tolist(), x.tolist(), P_.tolist()
+    n = len(xs)
+    nz = [k for k in range(n) if hs[k] != 0.0]
+    g = [sum([Ps[i][k] * hs[k] for k in nz]) for i in range(n)]
+    S = sum([hs[k] * g[k] for k in nz]) + R
+    K = [gi / S for gi in g]
+    if frozen is not None:
         K[frozen] = 0.0
-        Kg = np.outer(K, g)
-        P_new = P_ - (Kg + Kg.T) + S * np.outer(K, K)  # Kg + Kg^T is exactly symmetric
-        x_new = x + K * y
-    # A sum is finite only if every term is (numpy reductions cost more on tiny arrays).
-    if not math.isfinite(float(x_new.sum()) + float(P_new.sum())):
+    P_new = [[0.0] * n for _ in range(n)]
+    total = 0.0
+    for i in range(n):
+        Pi, Ki, gi = Ps[i], K[i], g[i]
+        for j in range(i, n):
+            value = Pi[j] - Ki * g[j] - gi * K[j] + S * Ki * K[j]
+            P_new[i][j] = P_new[j][i] = value
+            total += value
+    x_new = [xs[i] + K[i] * y for i in range(n)]
+    if not math.isfinite(total + sum(x_new)):
         return None
-    return x_new, P_new
+    return np.array(x_new), np.array(P_new)
