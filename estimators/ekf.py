@@ -75,7 +75,15 @@ from estimators.config import EkfVariant, EstimatorConfig
 from estimators.gates import Gate, JumpWatch, make_gate
 from estimators.records import Estimate, Measurement
 from estimators.scale import EgoInput, TargetWatch, readings_config, teaches_scale
-from estimators.state import StateLayout, bias_step, correct, predict
+from estimators.state import (
+    FloatMatrix,
+    FloatVector,
+    StateLayout,
+    bias_step,
+    correct_floats,
+    innovation_variance,
+    predict_floats,
+)
 
 __all__ = ["MAX_READING_M", "VARIANTS", "PaperEkf"]
 
@@ -140,7 +148,7 @@ class PaperEkf:
         # the paper's [p, v] filter on scalars (`_State`).
         self._layout = StateLayout.of(config)
         self._joint_filter = self._layout.dim > 2
-        self._joint: tuple[Vector, Matrix] | None = None
+        self._joint: tuple[FloatVector, FloatMatrix] | None = None  # lists: see predict_floats
         self._state: _State | None = None
         self._previous_keypoint_m: float | None = None
         self._last: Estimate | None = None
@@ -177,7 +185,8 @@ class PaperEkf:
         With `scale.enabled`, the [p, v] block of the three-state filter."""
         joint = self._joint
         if joint is not None:
-            return joint[0][:2].copy(), joint[1][:2, :2].copy()
+            x, P = joint
+            return np.array(x[:2]), np.array([P[0][:2], P[1][:2]])
         s = self._state
         if s is None:
             return None
@@ -191,7 +200,7 @@ class PaperEkf:
         if joint is None:
             return None
         s = self._layout.s
-        return float(joint[0][s]), math.sqrt(float(joint[1][s, s]))
+        return joint[0][s], math.sqrt(joint[1][s][s])
 
     # --- the Estimator protocol -------------------------------------------------------------
 
@@ -396,22 +405,22 @@ class PaperEkf:
         """s back to its prior, uncorrelated with [p, v] (a new person)."""
         assert self._joint is not None
         cfg = self.config.scale
-        x, P = self._joint[0].copy(), self._joint[1].copy()
+        x, P = list(self._joint[0]), [list(row) for row in self._joint[1]]
         s = self._layout.s
         x[s] = cfg.initial
-        P[s, :] = 0.0
-        P[:, s] = 0.0
-        P[s, s] = cfg.initial_sigma * cfg.initial_sigma
+        for i in range(len(x)):
+            P[s][i] = P[i][s] = 0.0
+        P[s][s] = cfg.initial_sigma * cfg.initial_sigma
         self._joint = x, P
         self.stats.scale_resets += 1
 
     def _correct_joint(
-        self, x: Vector, P: Matrix, h: Vector, y: float, R: float, teach: bool
-    ) -> tuple[Vector, Matrix] | None:
-        """`state.correct` with the scale frozen unless this frame `teach`es it; None when the
-        result is not a usable state (the caller counts the reading)."""
+        self, x: FloatVector, P: FloatMatrix, h: Vector, y: float, R: float, teach: bool
+    ) -> tuple[FloatVector, FloatMatrix] | None:
+        """`state.correct_floats` with the scale frozen unless this frame `teach`es it; None
+        when the result is not a usable state (the caller counts the reading)."""
         frozen = self._layout.s if self._layout.scaled and not teach else None
-        out = correct(x, P, h, y, R, frozen=frozen)
+        out = correct_floats(x, P, h.tolist(), y, R, frozen=frozen)
         if out is None or not self._layout.usable(*out):
             return None
         return out
@@ -429,7 +438,8 @@ class PaperEkf:
         var_b = self.config.depth_noise.overshoot_sigma_per_m**2 if layout.biased else 0.0
         if self._joint is None:
             if r.depth_m is not None and r.depth_sigma_m is not None:
-                x, P = layout.prior(r.depth_m, P0_pp, P0_vv, prior_s, var_b=var_b)
+                x0, P0 = layout.prior(r.depth_m, P0_pp, P0_vv, prior_s, var_b=var_b)
+                x, P = x0.tolist(), P0.tolist()
                 self._gate.accept(t_ns, r.depth_m, 0.0, P0_pp + _square(r.depth_sigma_m))
                 depth_used = True
                 teach = layout.scaled and teaches_scale(scale_cfg, r.depth_m, r.teaches)
@@ -438,7 +448,7 @@ class PaperEkf:
                 s0, var_s0 = prior_s if layout.scaled else (1.0, 0.0)
                 # p0 = s0 kp: Var p0 = P0_pp + kp^2 Var s, Cov(p0, s) = kp Var s.
                 p0 = s0 * kp
-                x, P = layout.prior(
+                x0, P0 = layout.prior(
                     p0,
                     P0_pp + kp * kp * var_s0,
                     P0_vv,
@@ -446,6 +456,7 @@ class PaperEkf:
                     cov_ps=kp * var_s0,
                     var_b=var_b,
                 )
+                x, P = x0.tolist(), P0.tolist()
                 self.stats.keypoint_used += 1
                 self._joint = x, P
                 return _estimate(t_ns, x, P, False, True, False)
@@ -460,15 +471,16 @@ class PaperEkf:
             if layout.biased:
                 sigma_b = self.config.depth_noise.overshoot_sigma_per_m
                 bias = bias_step(self.config.depth_bias, sigma_b, dt_s)
-            Q_pv = np.array([[q_p, 0.0], [0.0, q_v]])
-            step = layout.step(dt_s, Q_pv, travel_m, rw * rw * dt_s, bias=bias)
-            x, P = predict(x_prev, P_prev, step)
+            Q_pv = [[q_p, 0.0], [0.0, q_v]]
+            F, Q, u = layout.step_floats(dt_s, Q_pv, travel_m, rw * rw * dt_s, bias=bias)
+            x, P = predict_floats(x_prev, P_prev, F, Q, u)
             if r.depth_m is not None and r.depth_sigma_m is not None:
                 R = _square(r.depth_sigma_m)
                 # h(x) = p (+ b (p - start)+) linearised at the prediction.
                 h_depth, predicted_depth = layout.depth_row(x)
                 y = r.depth_m - predicted_depth
-                if self._gate.accept(t_ns, r.depth_m, y, float(h_depth @ P @ h_depth) + R):
+                S = innovation_variance(h_depth.tolist(), P, R)
+                if self._gate.accept(t_ns, r.depth_m, y, S):
                     teach = layout.scaled and teaches_scale(scale_cfg, r.depth_m, r.teaches)
                     corrected = self._correct_joint(x, P, h_depth, y, R, teach)
                     if corrected is None:
@@ -480,8 +492,8 @@ class PaperEkf:
                     depth_gated = True
             scale = None
             if layout.scaled:
-                scale = (float(x[layout.s]), math.sqrt(float(P[layout.s, layout.s])))
-            if self._jump.frame(r, depth_gated, scale, (float(x[0]), float(P[0, 0]))):
+                scale = (x[layout.s], math.sqrt(P[layout.s][layout.s]))
+            if self._jump.frame(r, depth_gated, scale, (x[0], P[0][0])):
                 self._restart(t_ns)
                 return self._update_joint(t_ns, None, r, travel_m)
             self.stats.depth_gated += depth_gated
@@ -502,8 +514,8 @@ class PaperEkf:
 
 def _estimate(
     t_ns: int,
-    x: _State | Vector,
-    P: Matrix | None,
+    x: _State | FloatVector,
+    P: FloatMatrix | None,
     depth_used: bool,
     keypoint_used: bool,
     depth_gated: bool,
@@ -513,7 +525,7 @@ def _estimate(
         p, v, var = x.p, x.v, x.Ppp
     else:
         assert P is not None
-        p, v, var = float(x[0]), float(x[1]), float(P[0, 0])
+        p, v, var = x[0], x[1], P[0][0]
     return Estimate(
         t_ns=t_ns,
         distance_m=p,

@@ -29,17 +29,24 @@ from estimators.scale import keypoint_jacobian, keypoint_model
 
 __all__ = [
     "MIN_SCALE",
+    "FloatMatrix",
+    "FloatVector",
     "P",
     "StateLayout",
     "Step",
     "V",
     "bias_step",
     "correct",
+    "correct_floats",
+    "innovation_variance",
     "predict",
+    "predict_floats",
 ]
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
+FloatVector = list[float]
+FloatMatrix = list[list[float]]
 
 P, V = 0, 1  # the indices of the distance and its rate, in every layout
 # A correction that leaves the scale below this is rejected (s must stay > 0 for p / s).
@@ -111,7 +118,7 @@ class StateLayout:
     def step(
         self,
         dt_s: float,
-        Q_pv: Matrix,
+        Q_pv: Matrix | FloatMatrix,
         travel_m: float = 0.0,
         var_s: float = 0.0,
         reset_s: float | None = None,
@@ -122,22 +129,37 @@ class StateLayout:
         walk with variance `var_s`, or with `reset_s` (a new person) a fresh draw
         s_k ~ N(reset_s, var_s) that does not depend on s_{k-1}; the depth bias
         b_k = phi b_{k-1} + w, Var w = q with `bias` = (phi, q) (`bias_step`)."""
+        F, Q, u = self.step_floats(dt_s, Q_pv, travel_m, var_s, reset_s, bias)
+        return Step(np.array(F), np.array(Q), np.array(u))
+
+    def step_floats(
+        self,
+        dt_s: float,
+        Q_pv: Matrix | FloatMatrix,
+        travel_m: float = 0.0,
+        var_s: float = 0.0,
+        reset_s: float | None = None,
+        bias: tuple[float, float] = (1.0, 0.0),
+    ) -> tuple[FloatMatrix, FloatMatrix, FloatVector]:
+        """`step` as lists (F, Q, u), for `predict_floats`."""
         n = self.dim
-        F = np.eye(n)
-        F[P, V] = dt_s
-        Q = np.zeros((n, n))
-        Q[:2, :2] = Q_pv
-        u = self.on_p(travel_m)
+        F = [[1.0 if i == j else 0.0 for j in range(n)] for i in range(n)]
+        F[P][V] = dt_s
+        Q = [[0.0] * n for _ in range(n)]
+        Q[0][0], Q[0][1] = float(Q_pv[0][0]), float(Q_pv[0][1])
+        Q[1][0], Q[1][1] = float(Q_pv[1][0]), float(Q_pv[1][1])
+        u = [0.0] * n
+        u[P] = travel_m
         if self.scaled:
-            Q[2, 2] = var_s
+            Q[2][2] = var_s
             if reset_s is not None:
-                F[2, 2] = 0.0
+                F[2][2] = 0.0
                 u[2] = reset_s
         if self.biased:
-            F[self.b, self.b], Q[self.b, self.b] = bias
-        return Step(F, Q, u)
+            F[self.b][self.b], Q[self.b][self.b] = bias
+        return F, Q, u
 
-    def depth_row(self, x: Vector) -> tuple[Vector, float]:
+    def depth_row(self, x: Vector | FloatVector) -> tuple[Vector, float]:
         """(H, h(x)) of a depth reading at `x`: h = p, H = e_p; with `biased`
         h = p + b g(p), g(p) = max(p - start, 0), H = [1 + b g'(p), 0, .., g(p)]."""
         p = float(x[P])
@@ -172,7 +194,7 @@ class StateLayout:
             P_[self.b, self.b] = var_b
         return x, P_
 
-    def keypoint_row(self, x: Vector) -> tuple[Vector, float]:
+    def keypoint_row(self, x: Vector | FloatVector) -> tuple[Vector, float]:
         """(H, h(x)) of the keypoint reading at `x`: h = p / s, H = [1/s, 0, -p/s^2] (0 on b)
         with the scale (`scale.keypoint_model`), else h = p, H = [1, 0] (0 on b)."""
         if not self.scaled:
@@ -190,13 +212,14 @@ class StateLayout:
             return False
         return self.usable(x, P_)
 
-    def usable(self, x: Vector, P_: Matrix) -> bool:
-        """`valid` for a state already known to be finite (what `correct` returns)."""
-        if not (P_[P, P] > 0.0 and P_[V, V] > 0.0):
+    def usable(self, x: Vector | FloatVector, P_: Matrix | FloatMatrix) -> bool:
+        """`valid` for a state already known to be finite (what `correct` returns); arrays
+        or lists."""
+        if not (P_[P][P] > 0.0 and P_[V][V] > 0.0):
             return False
-        if self.biased and not P_[self.b, self.b] > 0.0:
+        if self.biased and not P_[self.b][self.b] > 0.0:
             return False
-        return not self.scaled or (P_[2, 2] > 0.0 and x[2] >= MIN_SCALE)
+        return not self.scaled or (P_[2][2] > 0.0 and x[2] >= MIN_SCALE)
 
 
 def bias_step(config: DepthBiasConfig, sigma_per_m: float, dt_s: float) -> tuple[float, float]:
@@ -209,23 +232,41 @@ def bias_step(config: DepthBiasConfig, sigma_per_m: float, dt_s: float) -> tuple
 
 
 def predict(x: Vector, P_: Matrix, step: Step) -> tuple[Vector, Matrix]:
+    """x^- = F x + u, P^- = F P F^T + Q (`predict_floats` on arrays)."""
+    xs, Ps = predict_floats(
+        x.tolist(), P_.tolist(), step.F.tolist(), step.Q.tolist(), step.u.tolist()
+    )
+    return np.array(xs), np.array(Ps)
+
+
+def correct(
+    x: Vector, P_: Matrix, h: Vector, y: float, R: float, frozen: int | None = None
+) -> tuple[Vector, Matrix] | None:
+    """`correct_floats` on arrays."""
+    out = correct_floats(x.tolist(), P_.tolist(), h.tolist(), y, R, frozen)
+    if out is None:
+        return None
+    return np.array(out[0]), np.array(out[1])
+
+
+def predict_floats(
+    x: FloatVector, P_: FloatMatrix, F: FloatMatrix, Q: FloatMatrix, u: FloatVector
+) -> tuple[FloatVector, FloatMatrix]:
     """x^- = F x + u, P^- = F P F^T + Q for a `StateLayout.step`: F is diagonal (f_i: 1,
     phi, or 0 for a reset) but for F[p, v] = dt, so with D = diag(f)
     (F P F^T)_ij = f_i f_j P_ij + dt (d_ip f_j P_vj + d_jp f_i P_iv) + dt^2 d_ip d_jp P_vv.
 
-    Written out on Python floats: for 2-4 components a numpy call costs more than the
-    arithmetic, and the EKF runs this on every frame."""
-    Fl, Ql, ul = step.F.tolist(), step.Q.tolist(), step.u.tolist()
-    xs, Ps = x.tolist(), P_.tolist()
-    n = len(xs)
-    dt = Fl[P][V]
-    f = [Fl[i][i] for i in range(n)]
-    x_new = [f[i] * xs[i] + ul[i] for i in range(n)]
-    x_new[P] += dt * xs[V]
-    Pv = Ps[V]
+    On Python floats: for 2-4 components a numpy call costs more than the arithmetic, and
+    the EKF runs this on every frame (it keeps its state as lists)."""
+    n = len(x)
+    dt = F[P][V]
+    f = [F[i][i] for i in range(n)]
+    x_new = [f[i] * x[i] + u[i] for i in range(n)]
+    x_new[P] += dt * x[V]
+    Pv = P_[V]
     P_new = [[0.0] * n for _ in range(n)]
     for i in range(n):
-        Pi, Qi, fi = Ps[i], Ql[i], f[i]
+        Pi, Qi, fi = P_[i], Q[i], f[i]
         for j in range(i, n):
             value = fi * f[j] * Pi[j] + Qi[j]
             if i == P:
@@ -233,12 +274,18 @@ def predict(x: Vector, P_: Matrix, step: Step) -> tuple[Vector, Matrix]:
                 if j == P:
                     value += dt * (fi * Pi[V] + dt * Pv[V])
             P_new[i][j] = P_new[j][i] = value
-    return np.array(x_new), np.array(P_new)
+    return x_new, P_new
 
 
-def correct(
-    x: Vector, P_: Matrix, h: Vector, y: float, R: float, frozen: int | None = None
-) -> tuple[Vector, Matrix] | None:
+def innovation_variance(h: FloatVector, P_: FloatMatrix, R: float) -> float:
+    """S = h P h^T + R."""
+    nz = [k for k in range(len(h)) if h[k] != 0.0]
+    return sum([h[i] * P_[i][j] * h[j] for i in nz for j in nz]) + R
+
+
+def correct_floats(
+    x: FloatVector, P_: FloatMatrix, h: FloatVector, y: float, R: float, frozen: int | None = None
+) -> tuple[FloatVector, FloatMatrix] | None:
     """Kalman correction with one linear reading of row `h`, innovation `y`, variance `R`.
 
     `frozen`: a component held as a consider parameter (Schmidt-Kalman: its gain row is 0,
@@ -247,27 +294,26 @@ def correct(
     (I - K h^T) P (I - K h^T)^T + K R K^T multiplied out, right for any gain (with the
     optimal gain it is P - g g^T / S). Each entry is computed once for i <= j and mirrored,
     so P' is exactly symmetric. None when R or the result is not finite. On Python floats,
-    as `predict`.
+    as `predict_floats`.
     """
     if not math.isfinite(R):
         return None
-    hs, xs, Ps = h.tolist(), x.tolist(), P_.tolist()
-    n = len(xs)
-    nz = [k for k in range(n) if hs[k] != 0.0]
-    g = [sum([Ps[i][k] * hs[k] for k in nz]) for i in range(n)]
-    S = sum([hs[k] * g[k] for k in nz]) + R
+    n = len(x)
+    nz = [k for k in range(n) if h[k] != 0.0]
+    g = [sum([P_[i][k] * h[k] for k in nz]) for i in range(n)]
+    S = sum([h[k] * g[k] for k in nz]) + R
     K = [gi / S for gi in g]
     if frozen is not None:
         K[frozen] = 0.0
     P_new = [[0.0] * n for _ in range(n)]
     total = 0.0
     for i in range(n):
-        Pi, Ki, gi = Ps[i], K[i], g[i]
+        Pi, Ki, gi = P_[i], K[i], g[i]
         for j in range(i, n):
             value = Pi[j] - Ki * g[j] - gi * K[j] + S * Ki * K[j]
             P_new[i][j] = P_new[j][i] = value
             total += value
-    x_new = [xs[i] + K[i] * y for i in range(n)]
+    x_new = [x[i] + K[i] * y for i in range(n)]
     if not math.isfinite(total + sum(x_new)):
         return None
-    return np.array(x_new), np.array(P_new)
+    return x_new, P_new

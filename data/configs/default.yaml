@@ -81,12 +81,13 @@ estimator:
     initial: 1.0
     initial_sigma: 0.1
     random_walk_sigma_per_sqrt_s: 0.0005
-    # Depth up to here teaches the scale: every range of the depth sampling (10 m). Within
-    # 4 m only, the scale sat at its prior while the person stayed far (held_out
-    # --development, scale on: 28 of 46 targets, running 53.3 cm; at every range 30 of 46,
-    # running 41.1 cm, below depth alone; follow tuning seeds walking 0.63 m / 2.44 m against
-    # 0.68 m / 2.06 m). docs/scale-and-ego.md.
-    teach_max_depth_m: 10.0
+    # Only depth up to here teaches the scale. At every range (10 m) it is better on the
+    # development worlds with the scale on (held_out --development: 30 of 46 targets against
+    # 28, running 41.1 against 53.3 cm; follow tuning seeds walking 0.63 m / 2.44 m against
+    # 0.68 m / 2.06 m), but a fuzz draw (a 64 m keypoint, then both sensors at 8 m) taught
+    # s = 0.90 from the state before it had converged, and the EKF was still 10 cm off
+    # after 2 s (docs/scale-and-ego.md).
+    teach_max_depth_m: 4.0
     teach_max_width_ratio: 0.9  # nor a torso tilted past ~32 deg (shoulder width / S-H length)
     reset: new_track         # new_track | never
     keypoint_relative: 0.03  # keypoint relative sigma once the scale is estimated
