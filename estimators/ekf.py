@@ -79,6 +79,7 @@ from estimators.state import (
     FloatMatrix,
     FloatVector,
     StateLayout,
+    Vector,
     bias_step,
     correct_floats,
     innovation_variance,
@@ -99,10 +100,6 @@ class _State(NamedTuple):
     Ppp: float  # m^2
     Ppv: float  # m^2/s
     Pvv: float  # m^2/s^2
-
-
-Vector = NDArray[np.float64]
-Matrix = NDArray[np.float64]
 
 
 class PaperEkf:

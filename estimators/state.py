@@ -31,10 +31,12 @@ __all__ = [
     "MIN_SCALE",
     "FloatMatrix",
     "FloatVector",
+    "Matrix",
     "P",
     "StateLayout",
     "Step",
     "V",
+    "Vector",
     "bias_step",
     "correct",
     "correct_floats",
@@ -59,6 +61,11 @@ class Step(NamedTuple):
     F: Matrix  # (n, n)
     Q: Matrix  # (n, n), block-diagonal: the [p, v] block, then one variance per component
     u: Vector  # (n,): the camera's travel on p (m); a reset component's new prior mean
+
+    @classmethod
+    def of(cls, F: FloatMatrix, Q: FloatMatrix, u: FloatVector) -> Step:
+        """The arrays of `StateLayout.step_floats`' lists."""
+        return cls(np.array(F), np.array(Q), np.array(u))
 
 
 @dataclass(frozen=True)
@@ -115,23 +122,6 @@ class StateLayout:
         out[P] = value
         return out
 
-    def step(
-        self,
-        dt_s: float,
-        Q_pv: Matrix | FloatMatrix,
-        travel_m: float = 0.0,
-        var_s: float = 0.0,
-        reset_s: float | None = None,
-        bias: tuple[float, float] = (1.0, 0.0),
-    ) -> Step:
-        """The motion over `dt_s` seconds: constant velocity on [p, v] with the process noise
-        `Q_pv` (2x2) and the camera's `travel_m` as a known input on p; the scale a random
-        walk with variance `var_s`, or with `reset_s` (a new person) a fresh draw
-        s_k ~ N(reset_s, var_s) that does not depend on s_{k-1}; the depth bias
-        b_k = phi b_{k-1} + w, Var w = q with `bias` = (phi, q) (`bias_step`)."""
-        F, Q, u = self.step_floats(dt_s, Q_pv, travel_m, var_s, reset_s, bias)
-        return Step(np.array(F), np.array(Q), np.array(u))
-
     def step_floats(
         self,
         dt_s: float,
@@ -141,7 +131,12 @@ class StateLayout:
         reset_s: float | None = None,
         bias: tuple[float, float] = (1.0, 0.0),
     ) -> tuple[FloatMatrix, FloatMatrix, FloatVector]:
-        """`step` as lists (F, Q, u), for `predict_floats`."""
+        """The motion over `dt_s` seconds as lists (F, Q, u) (`Step.of` makes the arrays):
+        constant velocity on [p, v] with the process noise `Q_pv` (2x2) and the camera's
+        `travel_m` as a known input on p; the scale a random walk with variance `var_s`, or
+        with `reset_s` (a new person) a fresh draw s_k ~ N(reset_s, var_s) that does not
+        depend on s_{k-1}; the depth bias b_k = phi b_{k-1} + w, Var w = q with `bias` =
+        (phi, q) (`bias_step`)."""
         n = self.dim
         F = [[1.0 if i == j else 0.0 for j in range(n)] for i in range(n)]
         F[P][V] = dt_s

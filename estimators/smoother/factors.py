@@ -25,9 +25,8 @@ import math
 
 import gtsam
 import numpy as np
-from numpy.typing import NDArray
 
-from estimators.state import Step
+from estimators.state import Matrix, Step, Vector
 
 __all__ = [
     "MIN_SCALE_RANDOM_WALK",
@@ -44,8 +43,6 @@ __all__ = [
     "whitening",
 ]
 
-Vector = NDArray[np.float64]
-Matrix = NDArray[np.float64]
 Row = tuple[Vector, float]  # (h, R): a linear reading h x with variance R
 
 # `scale.enabled`: the smoother's floor on the scale's random walk, per sqrt(s). The motion

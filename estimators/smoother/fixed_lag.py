@@ -70,7 +70,6 @@ from typing import ClassVar
 import gtsam
 import numpy as np
 from gtsam.symbol_shorthand import X
-from numpy.typing import NDArray
 
 from estimators.base import (
     Capabilities,
@@ -105,12 +104,10 @@ from estimators.smoother.solver import (
     new_solver,
 )
 from estimators.smoother.window import Frame, Window, WindowCovariances
-from estimators.state import StateLayout, Step, bias_step, correct, predict
+from estimators.state import Matrix, StateLayout, Step, Vector, bias_step, correct, predict
 
 __all__ = ["ROBUST_KINDS", "FixedLagSmoother"]
 
-Vector = NDArray[np.float64]
-Matrix = NDArray[np.float64]
 
 ROBUST_KINDS = ("huber", "cauchy", "tukey", "none")
 
@@ -409,14 +406,14 @@ class FixedLagSmoother:
             sigma_b = self.config.depth_noise.overshoot_sigma_per_m
             bias = bias_step(self.config.depth_bias, sigma_b, dt_s)
         if not self._scaled:
-            return self._layout.step(dt_s, Q_pv, self._travel_m, bias=bias)
+            return Step.of(*self._layout.step_floats(dt_s, Q_pv, self._travel_m, bias=bias))
         cfg = self.config.scale
         var_s = scale_variance(dt_s, cfg.random_walk_sigma_per_sqrt_s)
         reset = None
         if self._reset_scale:
             var_s += cfg.initial_sigma * cfg.initial_sigma
             reset = cfg.initial
-        return self._layout.step(dt_s, Q_pv, self._travel_m, var_s, reset, bias)
+        return Step.of(*self._layout.step_floats(dt_s, Q_pv, self._travel_m, var_s, reset, bias))
 
     def _step(
         self, t_ns: int, t_s: float, dt_s: float, r: Readings, x: Vector, P: Matrix

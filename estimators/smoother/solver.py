@@ -4,14 +4,12 @@ from __future__ import annotations
 
 import gtsam
 import numpy as np
-from numpy.typing import NDArray
 
 from estimators.config import SmootherConfig
+from estimators.state import Matrix, Vector
 
 __all__ = ["BACKENDS", "GTSAM_ERRORS", "batch_marginals", "estimate_vector", "new_solver"]
 
-Vector = NDArray[np.float64]
-Matrix = NDArray[np.float64]
 
 BACKENDS = ("incremental", "batch")
 # What GTSAM raises on an indeterminate system, a missing key or a bad value.

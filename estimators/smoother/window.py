@@ -15,16 +15,12 @@ from collections import deque
 from typing import NamedTuple
 
 import numpy as np
-from numpy.typing import NDArray
 
 from estimators.base import EstimatorStats
 from estimators.smoother.factors import Row
-from estimators.state import Step
+from estimators.state import Matrix, Step, Vector
 
 __all__ = ["Frame", "Window", "WindowCovariances"]
-
-Vector = NDArray[np.float64]
-Matrix = NDArray[np.float64]
 
 
 class Frame(NamedTuple):

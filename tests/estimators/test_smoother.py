@@ -202,7 +202,7 @@ def test_motion_factor_is_linear_in_absolute_coordinates_wherever_linearised() -
     from gtsam.symbol_shorthand import X
 
     dt = 1 / 30
-    step = StateLayout().step(dt, reference_q(dt))
+    step = Step.of(*StateLayout().step_floats(dt, reference_q(dt)))
     factor = motion_factor(X(0), X(1), step, whitening(dt, 1.0, step.Q))
     rng = np.random.default_rng(0)
     F = np.array([[1.0, dt], [0.0, 1.0]])

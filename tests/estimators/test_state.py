@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from estimators.config import EstimatorConfig, ScaleConfig
 from estimators.smoother import motion_factor, whitening
 from estimators.smoother.factors import process_noise
-from estimators.state import MIN_SCALE, StateLayout, correct, predict
+from estimators.state import MIN_SCALE, StateLayout, Step, correct, predict
 
 
 def test_the_layout_follows_the_config() -> None:
@@ -28,16 +28,16 @@ def test_the_layout_follows_the_config() -> None:
 
 def test_step_by_hand() -> None:
     Q_pv = np.array([[1.0, 2.0], [2.0, 5.0]])
-    plain = StateLayout().step(0.5, Q_pv, travel_m=0.25)
+    plain = Step.of(*StateLayout().step_floats(0.5, Q_pv, travel_m=0.25))
     np.testing.assert_array_equal(plain.F, [[1.0, 0.5], [0.0, 1.0]])
     np.testing.assert_array_equal(plain.Q, Q_pv)
     np.testing.assert_array_equal(plain.u, [0.25, 0.0])
-    walk = StateLayout(scaled=True).step(0.5, Q_pv, 0.25, var_s=1e-4)
+    walk = Step.of(*StateLayout(scaled=True).step_floats(0.5, Q_pv, 0.25, var_s=1e-4))
     np.testing.assert_array_equal(walk.F, [[1.0, 0.5, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
     np.testing.assert_array_equal(walk.Q, [[1.0, 2.0, 0.0], [2.0, 5.0, 0.0], [0.0, 0.0, 1e-4]])
     np.testing.assert_array_equal(walk.u, [0.25, 0.0, 0.0])
     # A new person: s_k ~ N(1.0, var_s), whatever s_{k-1} was.
-    reset = StateLayout(scaled=True).step(0.5, Q_pv, 0.0, var_s=0.01, reset_s=1.0)
+    reset = Step.of(*StateLayout(scaled=True).step_floats(0.5, Q_pv, 0.0, var_s=0.01, reset_s=1.0))
     x, P = predict(np.array([4.0, 1.0, 0.8]), np.diag([0.1, 0.2, 0.003]), reset)
     np.testing.assert_allclose(x, [4.5, 1.0, 1.0])
     assert P[2, 2] == pytest.approx(0.01) and P[0, 2] == 0.0 and P[1, 2] == 0.0
@@ -121,7 +121,7 @@ def test_motion_factor_of_the_scaled_layout_is_the_step_whitened() -> None:
     layout = StateLayout(scaled=True)
     rng = np.random.default_rng(4)
     for reset in (None, 1.0):
-        step = layout.step(dt, process_noise(dt, 1.5), 0.02, var_s=2.5e-7, reset_s=reset)
+        step = Step.of(*layout.step_floats(dt, process_noise(dt, 1.5), 0.02, var_s=2.5e-7, reset_s=reset))
         W = whitening(dt, 1.5, step.Q)
         np.testing.assert_allclose(W.T @ W, np.linalg.inv(step.Q), rtol=1e-9)
         factor = motion_factor(X(0), X(1), step, W)
