@@ -247,7 +247,7 @@ def correct(
 def predict_floats(
     x: FloatVector, P_: FloatMatrix, F: FloatMatrix, Q: FloatMatrix, u: FloatVector
 ) -> tuple[FloatVector, FloatMatrix]:
-    """x^- = F x + u, P^- = F P F^T + Q for a `StateLayout.step`: F is diagonal (f_i: 1,
+    """x^- = F x + u, P^- = F P F^T + Q for a `StateLayout.step_floats` step: F is diagonal (f_i: 1,
     phi, or 0 for a reset) but for F[p, v] = dt, so with D = diag(f)
     (F P F^T)_ij = f_i f_j P_ij + dt (d_ip f_j P_vj + d_jp f_i P_iv) + dt^2 d_ip d_jp P_vv.
 
