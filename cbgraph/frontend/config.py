@@ -16,6 +16,7 @@ __all__ = [
     "DepthSamplingConfig",
     "FaceConfig",
     "FrontendConfig",
+    "IdentityConfig",
     "PoseConfig",
     "ShLineConfig",
     "TargetConfig",
@@ -146,6 +147,52 @@ class FaceConfig:
 
 
 @dataclass(frozen=True)
+class IdentityConfig:
+    """The target's identity beyond track ids (see `cbgraph.frontend.identity`).
+
+    body: keep a body appearance model (torso and leg colours, `cbgraph.frontend.appearance`);
+        with `face.enabled` the face descriptor counts where a face is seen, scaled so that
+        `face.threshold` maps onto `threshold`.
+    others: keep the other people's appearance too; a person nearer one of them than the
+        target's model is not the target (tells people dressed alike apart).
+    threshold: appearance distance (0-1) below which a person may be the target.
+    reject: the locked track's distance above which it is not reported as the target (the
+        tracker gave its id to someone else, or the target is hidden behind them).
+    margin: an id swap is undone when another person is nearer the model by this much.
+    learn_below: the model learns from unambiguous frames at most this far from it.
+    learn_rate: the weight of each such frame in the model (0-1).
+    every_n_frames: period of the check while tracking; the people are also checked on
+        every frame where the lock is lost, ambiguous or sees a new track id.
+    confirm: a captured identity (no reference image) waits for the operator (`operator`)
+        or is taken as confirmed (`auto`, for recordings).
+    """
+
+    body: bool = True
+    others: bool = True
+    threshold: float = bounded(0.35, gt=0, le=1)
+    reject: float = bounded(0.5, gt=0, le=1)
+    margin: float = bounded(0.1, ge=0, le=1)
+    learn_below: float = bounded(0.2, ge=0, le=1)
+    learn_rate: float = bounded(0.05, ge=0, le=1)
+    every_n_frames: int = bounded(1, ge=1, le=100_000)
+    confirm: Literal["operator", "auto"] = "operator"
+
+    def __post_init__(self) -> None:
+        for name in ("threshold", "reject"):
+            value = getattr(self, name)
+            if not 0.0 < value <= 1.0:
+                raise ValueError(f"{name} must be in (0, 1], got {value}")
+        for name in ("margin", "learn_below", "learn_rate"):
+            _unit(name, getattr(self, name))
+        if self.reject < self.threshold:
+            raise ValueError(
+                f"reject ({self.reject}) must be at least threshold ({self.threshold})"
+            )
+        if self.every_n_frames < 1:
+            raise ValueError(f"every_n_frames must be at least 1, got {self.every_n_frames}")
+
+
+@dataclass(frozen=True)
 class ShLineConfig:
     """min_confidence: keypoint confidence threshold. on_partial: `same_side` (use the
     visible side's shoulder-hip line, flagged partial) or `refuse`."""
@@ -206,6 +253,7 @@ class FrontendConfig:
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     target: TargetConfig = field(default_factory=TargetConfig)
     face: FaceConfig = field(default_factory=FaceConfig)
+    identity: IdentityConfig = field(default_factory=IdentityConfig)
     shline: ShLineConfig = field(default_factory=ShLineConfig)
     depth: DepthSamplingConfig = field(default_factory=DepthSamplingConfig)
     monocular: MonocularConfig = field(default_factory=MonocularConfig)

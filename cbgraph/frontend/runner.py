@@ -11,15 +11,20 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from cbgraph.camera import CameraIntrinsics
 from cbgraph.frontend.config import FrontendConfig
+from cbgraph.frontend.identity import IdentityState, TargetIdentity
 from cbgraph.frontend.measurement import FrameReport, MeasurementBuilder, PersonObservation
 from cbgraph.frontend.target import TargetDecision, TargetLock
 from estimators.config import DepthNoiseConfig
+
+if TYPE_CHECKING:
+    from cbgraph.frontend.face import FaceIdentifier
 
 __all__ = ["FrameResult", "Inferred", "VisionFrontend"]
 
@@ -35,9 +40,10 @@ class Inferred:
 
 @dataclass(frozen=True)
 class FrameResult:
-    """One frame through the front end: all people, the target decision, the report, and
-    the time spent in the network (detection, tracking, pose on the crop) and in the rest
-    (target lock, face checks, S-H line, depth, monocular model), seconds."""
+    """One frame through the front end: all people, the target decision, the report, the
+    identity's state after the frame (`none`, `unconfirmed`, `confirmed`), and the time spent
+    in the network (detection, tracking, pose on the crop) and in the rest (target lock,
+    appearance and face checks, S-H line, depth, monocular model), seconds."""
 
     people: tuple[PersonObservation, ...]
     target: TargetDecision
@@ -45,6 +51,7 @@ class FrameResult:
     notes: tuple[str, ...] = field(default_factory=tuple)
     network_s: float = 0.0
     other_s: float = 0.0
+    identity: IdentityState = "none"
 
 
 class VisionFrontend:
@@ -76,9 +83,9 @@ class VisionFrontend:
             else self.pose
         )
         self.tracker = tracker_setup(config.tracker, self.detector.loaded)
-        self.lock = TargetLock(config.target)
+        self.lock = TargetLock(config.target, config.identity)
         self.builder = MeasurementBuilder(config, intrinsics, depth_noise)
-        self.face = None
+        self.face: FaceIdentifier | None = None
         self.notes: list[str] = [*self.pose.notes, *self.tracker.notes]
         if self.detector is not self.pose:
             self.notes += self.detector.notes
@@ -90,7 +97,16 @@ class VisionFrontend:
             from cbgraph.frontend.face import FaceIdentifier
 
             self.face = FaceIdentifier(config.face)
+        self.identity = TargetIdentity(config.identity, self.face, config.face.threshold)
+        self.lock.banned_ids = self.identity.banned_ids
         self.frame_index = 0
+        self._last_ids: set[int | None] = set()
+        self._last_ambiguous = False
+
+    def request_confirmation(self, confirm: bool) -> None:
+        """The operator's answer about the captured target (True: it is the target), from
+        any thread; applied on the next frame (`TargetIdentity.request`)."""
+        self.identity.request(confirm)
 
     def people(self, image_bgr: NDArray[np.uint8]) -> list[PersonObservation]:
         """Detect (and track, when configured) the people of one frame."""
@@ -98,19 +114,6 @@ class VisionFrontend:
         if self.tracker.yaml is None:
             return net.detect(image_bgr)
         return net.track(image_bgr, self.tracker.yaml)
-
-    def _face_scores(
-        self, image_bgr: NDArray[np.uint8], people: list[PersonObservation], needed: bool
-    ) -> dict[int, float] | None:
-        if self.face is None or not needed or self.face.reference is None:
-            return None
-        scores = {}
-        for i, p in enumerate(people):
-            d = self.face.distance(image_bgr, p.box_xyxy_px)
-            if self.face.matches(d):
-                assert d is not None
-                scores[i] = d
-        return scores
 
     @property
     def pipelinable(self) -> bool:
@@ -154,26 +157,43 @@ class VisionFrontend:
         network_s = inferred.network_s
         t1 = time.perf_counter()
         shape = (int(image_bgr.shape[0]), int(image_bgr.shape[1]))
-        # Face checks: while acquiring, when lost past lost_frames, and periodically.
-        needed = (
+        identity = self.identity
+        answers, rejected = identity.apply_requests(self.frame_index, t_ns, self.lock.locked_id)
+        notes += answers
+        if rejected:
+            self.lock.reset()
+        # Face checks (slow): while acquiring, when lost past lost_frames, and periodically.
+        check_faces = self.face is not None and (
             not self.lock.locked
             or self.lock.frames_lost >= self.config.target.lost_frames
             or self.frame_index % self.config.face.every_n_frames == 0
         )
-        if (
-            self.face is not None
-            and self.face.reference is None
-            and people
-            and not self.lock.locked
-        ):
-            first = max(people, key=lambda p: p.box_height_px)
-            if self.face.capture_reference(image_bgr, first.box_xyxy_px):
-                notes.append(
-                    "no face reference image: captured the current target's face as the "
-                    "reference (confirm the identity)"
-                )
-        scores = self._face_scores(image_bgr, people, needed)
-        decision = self.lock.update(people, shape, scores)
+        # Appearance checks: periodically, and whenever the lock is not sure (not locked,
+        # lost, ambiguous) or a track id it has not seen appears (a possible id switch);
+        # and on every face-check frame.
+        ids = {p.track_id for p in people}
+        check = identity.has_model and (
+            check_faces
+            or not self.lock.locked
+            or self.lock.frames_lost > 0
+            or self._last_ambiguous
+            or bool(ids - self._last_ids)
+            or self.frame_index % self.config.identity.every_n_frames == 0
+        )
+        self._last_ids = ids
+        scores = identity.scores(image_bgr, people, check_faces=check_faces) if check else None
+        decision = self.lock.update(people, shape, None, scores, have_reference=identity.has_model)
+        self._last_ambiguous = decision.ambiguous
+        index = next((i for i, p in enumerate(people) if p is decision.person), None)
+        if index is not None and not decision.ambiguous:
+            if not identity.has_model or (identity.config.body and identity.body is None):
+                captured = identity.capture(image_bgr, people, index, self.frame_index, t_ns)
+                if captured:
+                    notes.append(captured)
+            elif scores is not None and scores.get(index, 1.0) <= identity.config.learn_below:
+                identity.learn(image_bgr, people, index, check_faces=check_faces)
+            if identity.has_model and decision.status == "tracking":
+                identity.remember_others(image_bgr, people, index)
         target = decision.person
         if target is not None and self.config.tracker.stages == "two":
             t2 = time.perf_counter()
@@ -197,4 +217,6 @@ class VisionFrontend:
         report = self.builder.build(t_ns, target, depth_m, ego_velocity_mps)
         self.frame_index += 1
         other_s = time.perf_counter() - t1
-        return FrameResult(tuple(people), decision, report, tuple(notes), network_s, other_s)
+        return FrameResult(
+            tuple(people), decision, report, tuple(notes), network_s, other_s, identity.state
+        )

@@ -18,6 +18,17 @@ Rules (documented in docs/frontend.md, tested in tests/frontend/test_target.py):
    `max_size_ratio` of the last height; nearest wins). With no candidate passing, the target
    stays lost until one does, or until `reset()` (an operator re-lock, as in the paper).
 4. Untracked people (track_id None, tracker `none`): the lock matches by continuity every frame.
+5. Identity (`identity`: each checked person's distance to the target's appearance model,
+   `cbgraph.frontend.identity`; `IdentityConfig` holds the thresholds). With a model:
+   - acquiring or re-acquiring takes only a person nearer than `threshold` (the nearest),
+     never whoever is largest; a strong match (within `learn_below`) is taken at once, a
+     weaker one after `lost_frames`;
+   - while tracking, when the locked track is farther than `threshold` and another person
+     is nearer by `margin`, the tracker swapped ids: the lock moves to that person
+     (`reacquired`, counted in `swaps_undone`);
+   - a locked track farther than `reject` is not reported as the target (the target is
+     hidden behind someone who took its id): the frame counts as lost.
+   Banned track ids (an operator's rejection) are never selected.
 """
 
 from __future__ import annotations
@@ -27,7 +38,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
-from cbgraph.frontend.config import TargetConfig
+from cbgraph.frontend.config import IdentityConfig, TargetConfig
 from cbgraph.frontend.measurement import PersonObservation
 
 __all__ = ["TargetDecision", "TargetLock", "TargetStatus", "iou"]
@@ -63,8 +74,14 @@ class TargetDecision:
 class TargetLock:
     """Keeps the target's identity across frames (rules in the module docstring)."""
 
-    def __init__(self, config: TargetConfig | None = None) -> None:
+    def __init__(
+        self, config: TargetConfig | None = None, identity: IdentityConfig | None = None
+    ) -> None:
         self.config = config or TargetConfig()
+        self.identity = identity or IdentityConfig()
+        self.banned_ids: set[int] = set()
+        self.swaps_undone = 0
+        self.reacquired_by_appearance = 0
         self.reset()
 
     def reset(self) -> None:
@@ -85,8 +102,14 @@ class TargetLock:
         people: Sequence[PersonObservation],
         image_shape: tuple[int, int],
         face_distance: Mapping[int, float] | None,
+        have_reference: bool,
     ) -> tuple[PersonObservation | None, str]:
         sel = self.config.select
+        if sel == "face" and not have_reference:
+            return (
+                max(people, key=lambda p: p.box_height_px),
+                "no reference: the largest person, to be captured",
+            )
         if sel == "face":
             if face_distance:
                 scored = [(face_distance[i], p) for i, p in enumerate(people) if i in face_distance]
@@ -170,11 +193,30 @@ class TargetLock:
         self.frames_lost = 0
         return TargetDecision(p, p.track_id, status, ambiguous, 0, "; ".join(notes))
 
+    def _nearest(
+        self,
+        people: Sequence[PersonObservation],
+        identity: Mapping[int, float],
+        limit: float,
+        exclude: int | None = None,
+    ) -> tuple[int, float] | None:
+        """The person nearest the appearance model within `limit`: (index, distance)."""
+        best: tuple[int, float] | None = None
+        for i, d in identity.items():
+            if i == exclude or i >= len(people) or people[i].track_id in self.banned_ids:
+                continue
+            if d <= limit and (best is None or d < best[1]):
+                best = (i, d)
+        return best
+
     def update(
         self,
         people: Sequence[PersonObservation],
         image_shape: tuple[int, int],
         face_distance: Mapping[int, float] | None = None,
+        identity: Mapping[int, float] | None = None,
+        *,
+        have_reference: bool = True,
     ) -> TargetDecision:
         """The target in this frame.
 
@@ -183,20 +225,58 @@ class TargetLock:
             image_shape: (H, W) pixels.
             face_distance: index into `people` -> face descriptor distance to the reference,
                 for the people whose faces were checked and matched (below the threshold).
+            identity: index into `people` -> distance to the target's appearance model
+                (rule 5), for the people checked this frame; None: there is no model (or
+                it is not checked this frame).
+            have_reference: False when there is no reference of any kind yet: `select:
+                face` then takes the largest person, to be captured.
         """
+        allowed = [p for p in people if p.track_id is None or p.track_id not in self.banned_ids]
         if not self.locked:
-            if not people:
+            if not allowed:
                 return TargetDecision(None, None, "none", note="no person in the frame")
-            p, why = self._select(people, image_shape, face_distance)
+            if identity is not None:
+                match = self._nearest(people, identity, self.identity.threshold)
+                if match is None:
+                    return TargetDecision(None, None, "none", note="nobody looks like the target")
+                return self._take(
+                    people[match[0]],
+                    "acquired",
+                    f"appearance distance {match[1]:.3f}",
+                    people,
+                    image_shape,
+                )
+            p, why = self._select(allowed, image_shape, face_distance, have_reference)
             if p is None:
                 return TargetDecision(None, None, "none", note=why)
             return self._take(p, "acquired", why, people, image_shape)
 
+        mismatch = ""
         if self.locked_id is not None:
-            same = [p for p in people if p.track_id == self.locked_id]
+            same = [i for i, p in enumerate(people) if p.track_id == self.locked_id]
             if same:
-                status: TargetStatus = "tracking" if self.frames_lost == 0 else "reacquired"
-                return self._take(same[0], status, "", people, image_shape)
+                i = same[0]
+                d_t = identity.get(i) if identity is not None else None
+                if identity is not None and d_t is not None and d_t > self.identity.threshold:
+                    other = self._nearest(people, identity, self.identity.threshold, exclude=i)
+                    if other is not None and d_t - other[1] >= self.identity.margin:
+                        self.swaps_undone += 1
+                        q = people[other[0]]
+                        return self._take(
+                            q,
+                            "reacquired",
+                            f"id swap undone: track {q.track_id} looks like the target "
+                            f"({other[1]:.3f}), track {self.locked_id} does not ({d_t:.3f})",
+                            people,
+                            image_shape,
+                        )
+                if d_t is None or d_t <= self.identity.reject:
+                    status: TargetStatus = "tracking" if self.frames_lost == 0 else "reacquired"
+                    return self._take(people[i], status, "", people, image_shape)
+                mismatch = (
+                    f"track {self.locked_id} no longer looks like the target "
+                    f"(appearance distance {d_t:.3f})"
+                )
         else:
             cont = self._continuity(people, image_shape)
             if cont is not None:
@@ -205,7 +285,27 @@ class TargetLock:
                 )
 
         self.frames_lost += 1
-        if self.frames_lost > self.config.lost_frames and people:
+        if identity is not None:
+            # Only someone who looks like the target: at once when the match is strong.
+            limit = (
+                self.identity.threshold
+                if self.frames_lost > self.config.lost_frames
+                else self.identity.learn_below
+            )
+            exclude = next((i for i, p in enumerate(people) if p.track_id == self.locked_id), None)
+            match = self._nearest(people, identity, limit, exclude=exclude)
+            if match is not None:
+                self.switches += 1
+                self.reacquired_by_appearance += 1
+                return self._take(
+                    people[match[0]],
+                    "reacquired",
+                    f"re-acquired by appearance (distance {match[1]:.3f}) "
+                    f"after {self.frames_lost} frames lost",
+                    people,
+                    image_shape,
+                )
+        elif self.frames_lost > self.config.lost_frames and allowed:
             candidate: PersonObservation | None = None
             why = ""
             if face_distance:
@@ -217,7 +317,7 @@ class TargetLock:
                         f"after {self.frames_lost} frames lost"
                     )
             if candidate is None:
-                candidate = self._continuity(people, image_shape)
+                candidate = self._continuity(allowed, image_shape)
                 why = f"re-acquired by position and size after {self.frames_lost} frames lost"
             if candidate is not None:
                 self.switches += 1
@@ -227,5 +327,5 @@ class TargetLock:
             self.locked_id,
             "lost",
             frames_lost=self.frames_lost,
-            note=f"target id {self.locked_id} not seen for {self.frames_lost} frames",
+            note=mismatch or f"target id {self.locked_id} not seen for {self.frames_lost} frames",
         )

@@ -113,6 +113,10 @@ frontend:
     enabled: false
     reference_image: null
     threshold: 0.6
+  identity:              # the target's appearance beyond track ids (docs/frontend.md)
+    body: true           # torso and leg colours: id swaps undone, re-acquired by appearance
+    threshold: 0.35      # appearance distance (0-1) below which a person may be the target
+    confirm: operator    # a captured target waits for the operator (`y` / `n`, ROS topic) | auto
   shline:
     min_confidence: 0.5
     on_partial: same_side

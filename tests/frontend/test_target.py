@@ -120,3 +120,82 @@ def test_a_person_vanishing_beside_the_target_is_flagged() -> None:
     d = lock.update([at(305, 240, 1)], SHAPE)  # person 2 hidden behind the target
     assert d.ambiguous and d.note == "person 2 vanished next to the target (occlusion)"
     assert not lock.update([at(310, 240, 1)], SHAPE).ambiguous
+
+
+# --- rule 5: the appearance model (identity distances given per person index) ------------
+
+
+def test_acquire_by_appearance_only() -> None:
+    from cbgraph.frontend.config import IdentityConfig
+
+    lock = TargetLock(TargetConfig(select="largest"), IdentityConfig(threshold=0.35))
+    people = [at(100, 300, 1), at(400, 150, 2)]
+    d = lock.update(people, SHAPE, identity={0: 0.6, 1: 0.2})
+    # the model picks person 2 although person 1 is larger
+    assert (d.track_id, d.status, d.note) == (2, "acquired", "appearance distance 0.200")
+    nobody = TargetLock(TargetConfig(), IdentityConfig(threshold=0.35))
+    assert nobody.update(people, SHAPE, identity={0: 0.6, 1: 0.4}).note == (
+        "nobody looks like the target"
+    )
+
+
+def test_id_swap_is_undone_and_counted() -> None:
+    from cbgraph.frontend.config import IdentityConfig
+
+    lock = TargetLock(TargetConfig(), IdentityConfig(threshold=0.35, margin=0.1))
+    lock.update([at(200, 200, 1), at(450, 200, 2)], SHAPE, identity={0: 0.1, 1: 0.7})
+    # after a crossing the tracker gave id 1 to the other person: id 2 looks like the target
+    d = lock.update([at(210, 200, 1), at(440, 200, 2)], SHAPE, identity={0: 0.7, 1: 0.12})
+    assert (d.track_id, d.status, lock.swaps_undone) == (2, "reacquired", 1)
+    assert d.note == (
+        "id swap undone: track 2 looks like the target (0.120), track 1 does not (0.700)"
+    )
+    assert lock.update([at(445, 200, 2)], SHAPE, identity={0: 0.1}).status == "tracking"
+    # too small a margin: no swap (0.40 - 0.34 < 0.1); still within reject: kept
+    d = lock.update([at(445, 200, 2), at(200, 200, 1)], SHAPE, identity={0: 0.40, 1: 0.34})
+    assert (d.track_id, d.status, lock.swaps_undone) == (2, "tracking", 1)
+
+
+def test_a_locked_track_that_does_not_look_like_the_target_is_not_reported() -> None:
+    from cbgraph.frontend.config import IdentityConfig
+
+    lock = TargetLock(TargetConfig(lost_frames=5), IdentityConfig(reject=0.5, threshold=0.35))
+    lock.update([at(300, 200, 1)], SHAPE, identity={0: 0.1})
+    # the target is hidden behind someone the tracker now calls 1
+    d = lock.update([at(305, 210, 1)], SHAPE, identity={0: 0.8})
+    assert (d.person, d.status, d.frames_lost) == (None, "lost", 1)
+    assert d.note == "track 1 no longer looks like the target (appearance distance 0.800)"
+    # the target comes out under its old id
+    d = lock.update([at(300, 200, 1)], SHAPE, identity={0: 0.15})
+    assert (d.track_id, d.status) == (1, "reacquired")
+
+
+def test_reacquired_by_appearance_never_by_size() -> None:
+    from cbgraph.frontend.config import IdentityConfig
+
+    cfg = IdentityConfig(threshold=0.35, learn_below=0.2)
+    lock = TargetLock(TargetConfig(lost_frames=2), cfg)
+    lock.update([at(300, 200, 1), at(500, 300, 2)], SHAPE, identity={0: 0.1, 1: 0.6})
+    # the target leaves; the larger person 2 stays and never becomes the target
+    for k in range(1, 6):
+        d = lock.update([at(500, 300, 2)], SHAPE, identity={0: 0.6})
+        assert (d.person, d.status, d.frames_lost) == (None, "lost", k)
+    # the target comes back far away under a new id: a weak match waits for lost_frames
+    # (passed already), a strong one is taken at once
+    d = lock.update([at(500, 300, 2), at(60, 190, 7)], SHAPE, identity={0: 0.6, 1: 0.3})
+    assert (d.track_id, d.status, lock.reacquired_by_appearance) == (7, "reacquired", 1)
+    fresh = TargetLock(TargetConfig(lost_frames=10), cfg)
+    fresh.update([at(300, 200, 1)], SHAPE, identity={0: 0.1})
+    assert fresh.update([at(60, 190, 7)], SHAPE, identity={0: 0.3}).status == "lost"
+    assert fresh.update([at(60, 190, 7)], SHAPE, identity={0: 0.15}).status == "reacquired"
+
+
+def test_banned_ids_are_never_selected_and_face_without_reference_takes_the_largest() -> None:
+    lock = TargetLock(TargetConfig(select="face"))
+    people = [at(100, 200, 7), at(500, 300, 5)]
+    d = lock.update(people, SHAPE, have_reference=False)
+    assert (d.track_id, d.note) == (5, "no reference: the largest person, to be captured")
+    lock.reset()
+    lock.banned_ids.add(5)
+    d = lock.update(people, SHAPE, have_reference=False)
+    assert d.track_id == 7
