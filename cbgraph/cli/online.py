@@ -16,7 +16,7 @@ import signal
 from pathlib import Path
 from typing import IO, Any
 
-from cbgraph.cli.options import add_config_option
+from cbgraph.cli.options import add_config_option, add_confirm_option, with_confirm
 
 __all__ = ["register", "run"]
 
@@ -32,6 +32,7 @@ OUTPUT_COLUMNS = (
     "stale",
     "reason",
     "status",
+    "identity",
 )
 
 
@@ -67,6 +68,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         default="measurements",
         help="simulation: raw frames through the front end's S-H/depth code, or its measurements",
     )
+    add_confirm_option(p)
     p.set_defaults(func=run)
 
 
@@ -108,6 +110,7 @@ class _Files:
                 int(out.stale),
                 out.reason,
                 e.status,
+                out.identity,
             ]
         )
         self._handles[1].flush()
@@ -154,12 +157,18 @@ def run(args: argparse.Namespace) -> int:
 
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise ValueError(f"--duration must be a positive number of seconds, got {args.duration}")
-    config = with_estimator(load_config(args.config), args.estimator)
+    config = with_confirm(with_estimator(load_config(args.config), args.estimator), args.confirm)
     clock = MonotonicClock()
     source, front_kind = _source(args, config, clock)
     front_end = build_front_end(config, front_kind)
     smoothed = capabilities(config.estimator.kind).smoothed
     files = _Files(args.output, smoothed) if args.output else None
+    sinks: list[Any] = [files.output] if files else []
+    if front_kind == "camera" and config.frontend.identity.confirm == "operator":
+        # The operator answers on the console (stdin); the loop prompts when a target waits.
+        from cbgraph.online.confirm import ConsoleConfirmation
+
+        sinks.append(ConsoleConfirmation(front_end))
     feed = ThreadedFeed(source)
     runner = FrameLoop(
         feed,
@@ -167,7 +176,7 @@ def run(args: argparse.Namespace) -> int:
         create(config.estimator),
         config=config.online,
         clock=clock,
-        sinks=[files.output] if files else [],
+        sinks=sinks,
     )
     if hasattr(signal, "SIGUSR1"):
         signal.signal(signal.SIGUSR1, lambda *_: print(runner.report(), flush=True))

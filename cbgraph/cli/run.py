@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from cbgraph.cli.options import add_config_option
+from cbgraph.cli.options import add_config_option, add_confirm_option
 
 __all__ = ["register", "run"]
 
@@ -45,6 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="storage of the output bag (default mcap)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_confirm_option(p)
     p.add_argument(
         "--strict",
         action="store_true",
@@ -56,11 +57,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 def run(args: argparse.Namespace) -> int:
     import os
 
+    from cbgraph.cli.options import with_confirm
     from cbgraph.config import load_config, with_estimator
     from cbgraph.pipeline.offline import run_offline
 
     os.environ.setdefault("YOLO_OFFLINE", "1")
-    config = load_config(args.config)
+    config = with_confirm(load_config(args.config), args.confirm)
     kinds = args.estimator or [config.estimator.kind]
     for kind in kinds:
         with_estimator(config, kind)  # validates the name against the registry
@@ -92,6 +94,17 @@ def print_result(result) -> None:  # type: ignore[no-untyped-def]
         print(
             f"  {kind}: depth used {e['depth_used']}, gated {e['depth_gated']}, "
             f"keypoint used {e['keypoint_used']}"
+        )
+    identity = c.get("identity")
+    if identity and identity.get("events"):
+        events = ", ".join(
+            f"{e['kind']} at frame {e['frame']} ({e['how']}, track {e['track_id']})"
+            for e in identity["events"]
+        )
+        print(
+            f"target identity: {identity['state']} ({events}); swaps undone "
+            f"{identity['swaps_undone']}, re-acquired by appearance "
+            f"{identity['reacquired_by_appearance']}"
         )
     for line in result.warnings:
         print(f"warning: {line}")

@@ -20,7 +20,9 @@ __all__ = [
     "VelocityCommand",
 ]
 
-CommandReason = Literal["tracking", "hold", "back_off", "climb", "min_distance_guard"]
+CommandReason = Literal[
+    "tracking", "hold", "back_off", "climb", "min_distance_guard", "awaiting_confirmation"
+]
 
 # MAVLink SET_POSITION_TARGET_LOCAL_NED.coordinate_frame for velocities in the heading frame.
 MAV_FRAME_BODY_NED = 8
@@ -40,7 +42,8 @@ class VelocityCommand:
         yaw_rate_rps: rad/s about down, positive turns right.
         reason: why this command: `tracking` (PID), `hold` (stale or uncertain estimate),
             `back_off` / `climb` (the lost-target action), `min_distance_guard` (the
-            estimate, or its k-sigma bound, is inside the minimum distance; no approach).
+            estimate, or its k-sigma bound, is inside the minimum distance; no approach),
+            `awaiting_confirmation` (the operator has not confirmed the target; hold).
         stale: the estimate's last reading was older than `max_estimate_age_s` (or there
             was no initialized estimate).
         uncertain: the estimate's sigma exceeded `max_sigma_m`.

@@ -4,6 +4,9 @@ One `step` per frame: the newest `Estimate`, optionally the target's horizontal 
 position (for yaw) and the drone's own velocity along the camera axis (for feedforward),
 in; one `VelocityCommand` out. The rules, in order of precedence:
 
+0. A target the operator has not confirmed yet (`confirmed=False`, the frame loop's
+   `LoopOutput.awaiting_confirmation`): hold (vx and vz -> 0, never approaching), turning
+   to keep the person in view: reason `awaiting_confirmation`.
 1. Stale (no reading for `max_estimate_age_s`, no initialized estimate, or an estimate the
    frame loop calls `coasting` or `lost`) or uncertain
    (sigma > `max_sigma_m`): hold (vx -> 0); after `hold_timeout_s`, the configured
@@ -68,6 +71,8 @@ class FollowController:
         estimate: Estimate | None,
         target_u_px: float | None = None,
         ego_velocity_mps: float | None = None,
+        *,
+        confirmed: bool = True,
     ) -> VelocityCommand:
         """The command at `t_ns` (nanoseconds).
 
@@ -79,6 +84,7 @@ class FollowController:
                 not seen; no yaw command).
             ego_velocity_mps: the drone's own velocity along the camera axis, m/s,
                 positive moving away from the person (as `Measurement.ego_velocity_mps`).
+            confirmed: False while the target's identity waits for the operator (rule 0).
         """
         cfg = self.config
         dt_s = self._admit(t_ns)
@@ -119,6 +125,20 @@ class FollowController:
             bearing = bearing_rad(target_u_px, self.intrinsics)
             yaw_rate = _clip(cfg.yaw_kp_per_s * bearing, cfg.max_yaw_rate_rps)
 
+        if not confirmed:
+            vx = min(self._limit_accel(0.0, self._vx_mps, dt_s), 0.0)
+            vz = self._limit_accel(0.0, self._vz_mps, dt_s)
+            return self._emit(
+                t_ns,
+                vx,
+                vz,
+                yaw_rate,
+                "awaiting_confirmation",
+                age_s=age_s,
+                distance_m=distance_m,
+                stale=stale,
+                uncertain=uncertain,
+            )
         if stale or uncertain:
             return self._degraded(t_ns, dt_s, stale, uncertain, age_s, distance_m, yaw_rate)
         self._degraded_since_ns = None

@@ -4,9 +4,12 @@ Subscribes to colour, aligned depth and camera_info (sensor-data QoS) through
 message_filters' ApproximateTimeSynchronizer; each synchronised triple becomes a `Frame`
 pushed into a one-slot `PushFeed`; the runner, on its own thread, publishes every output
 as `sensor_msgs/Range` and `std_msgs/Float64MultiArray`; a timer publishes
-`diagnostic_msgs/DiagnosticArray`. Parameters: `config` (a cbgraph YAML, the same file the
-CLI takes; its `online.ros2` section names the topics) and `estimator` (overrides
-`estimator.kind`).
+`diagnostic_msgs/DiagnosticArray`. The operator confirms (true) or rejects (false) a
+captured target with a `std_msgs/Bool` on `online.ros2.confirm_topic`
+(`ros2 topic pub --once /cbgraph_distance/confirm_target std_msgs/msg/Bool "{data: true}"`);
+until then the estimate's `identity` field is 1 (unconfirmed). Parameters: `config` (a
+cbgraph YAML, the same file the CLI takes; its `online.ros2` section names the topics) and
+`estimator` (overrides `estimator.kind`).
 
 Run it (a sourced ROS 2 Humble or later, cbgraph installed in the same Python):
     python -m cbgraph.online.ros2_node --ros-args -p config:=data/configs/jetson.yaml
@@ -45,13 +48,14 @@ def build_node(rclpy: Any) -> Any:
     from rclpy.node import Node
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import CameraInfo, Image, Range
-    from std_msgs.msg import Float64MultiArray
+    from std_msgs.msg import Bool, Float64MultiArray
 
     from cbgraph.clock import MonotonicClock
     from cbgraph.config import load_config, with_estimator
     from cbgraph.errors import InputError
     from cbgraph.online.ros_convert import (
         RclpyMessages,
+        apply_confirmation,
         diagnostics_message,
         estimate_message,
         frame_from_messages,
@@ -103,6 +107,9 @@ def build_node(rclpy: Any) -> Any:
             self.range_pub = self.create_publisher(Range, ros.range_topic, 10)
             self.estimate_pub = self.create_publisher(Float64MultiArray, ros.estimate_topic, 10)
             self.diag_pub = self.create_publisher(DiagnosticArray, ros.diagnostics_topic, 10)
+            self.confirm_sub = self.create_subscription(
+                Bool, ros.confirm_topic, self._on_confirm, 10
+            )
             self.timer = self.create_timer(ros.diagnostics_period_s, self._diagnostics)
             self._stop = threading.Event()
             self.worker = threading.Thread(target=self._loop, name="cbgraph-online", daemon=True)
@@ -124,6 +131,11 @@ def build_node(rclpy: Any) -> Any:
             self.feed.push(
                 Arrival(frame=frame, t_ns=frame.t_ns, capture_ns=self.clock.now_ns() - delay_ns)
             )
+
+        def _on_confirm(self, message: Any) -> None:
+            if apply_confirmation(self.runner.front_end, message):
+                answer = "confirmed" if message.data else "rejected"
+                self.get_logger().info(f"operator {answer} the target")
 
         def _loop(self) -> None:
             self.runner.run(should_stop=self._stop.is_set)

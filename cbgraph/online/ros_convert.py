@@ -3,9 +3,11 @@
 In: `sensor_msgs/Image` colour + aligned depth + `sensor_msgs/CameraInfo` -> a
 `cbgraph.sources.bag.Frame`. Out: an `LoopOutput` -> `sensor_msgs/Range` (NaN range while
 stale, REP 117's "no valid reading") and `std_msgs/Float64MultiArray` [distance_m,
-variance_m2, rate_mps, age_s, stale, status] (always the held value, flagged; status 0
-tracking, 1 coasting, 2 lost, NaN without one, as `STATUS_CODES`); the loop's summary ->
-`diagnostic_msgs/DiagnosticArray`.
+variance_m2, rate_mps, age_s, stale, status, identity] (always the held value, flagged;
+status 0 tracking, 1 coasting, 2 lost, NaN without one, as `STATUS_CODES`; identity 0 none,
+1 unconfirmed, 2 confirmed, NaN for a front end without one, as `IDENTITY_CODES`); the
+loop's summary -> `diagnostic_msgs/DiagnosticArray`. In: `std_msgs/Bool` on the confirm
+topic -> the operator's answer about the captured target (`apply_confirmation`).
 
 Messages are built through a `MessageFactory`, so the same code makes rosbags' dataclasses
 (tests, bags) and rclpy's classes (the node).
@@ -25,9 +27,11 @@ from estimators.records import STATUSES
 
 __all__ = [
     "ESTIMATE_LAYOUT",
+    "IDENTITY_CODES",
     "MessageFactory",
     "RclpyMessages",
     "RosbagsMessages",
+    "apply_confirmation",
     "diagnostics_message",
     "estimate_message",
     "frame_from_messages",
@@ -41,9 +45,12 @@ ESTIMATE_LAYOUT: tuple[str, ...] = (
     "age_s",
     "stale",
     "status",
+    "identity",
 )
 # The estimate's status as a number in the Float64MultiArray (its position in STATUSES).
 STATUS_CODES: dict[str, float] = {status: float(i) for i, status in enumerate(STATUSES)}
+# The target identity's state as a number (cbgraph.frontend.identity.IdentityState).
+IDENTITY_CODES: dict[str, float] = {"none": 0.0, "unconfirmed": 1.0, "confirmed": 2.0}
 
 # diagnostic_msgs/DiagnosticStatus levels (bytes in ROS 2).
 OK, WARN, ERROR = 0, 1, 2
@@ -228,10 +235,28 @@ def estimate_message(factory: MessageFactory, output: LoopOutput) -> Any:
         output.age_s,
         1.0 if output.stale else 0.0,
         STATUS_CODES.get(e.status, math.nan),
+        IDENTITY_CODES.get(output.identity, math.nan),
     )
     return factory.make(
         "std_msgs/msg/Float64MultiArray", layout=layout, data=factory.float64_array(values)
     )
+
+
+class Confirmable(Protocol):
+    """A front end that takes the operator's answer (`CameraFrontEnd`)."""
+
+    def request_confirmation(self, confirm: bool) -> None: ...
+
+
+def apply_confirmation(front_end: Any, message: Any) -> bool:
+    """A `std_msgs/Bool` from the confirm topic: True confirms the captured target, False
+    rejects it (the front end captures someone else). Returns whether the front end takes
+    answers at all (the simulation's does not; the message is then ignored)."""
+    request = getattr(front_end, "request_confirmation", None)
+    if request is None:
+        return False
+    request(bool(message.data))
+    return True
 
 
 def _fmt(value: Any) -> str:
@@ -269,6 +294,8 @@ def diagnostics_message(
         ("skipped", int(summary.get("skipped", 0))),
         ("gate_rejections", int(summary.get("estimator", {}).get("depth_gated", 0))),
     ]
+    if last_output is not None and last_output.identity:
+        pairs.append(("identity", last_output.identity))
     pairs += [(key, counters[key]) for key in sorted(counters) if key != "frames"]
     for stage, s in stages.items():
         pairs += [

@@ -31,6 +31,8 @@ class Ros2Config:
     sync_slop_s: ApproximateTimeSynchronizer's slop between colour and depth, seconds.
     sync_queue_size: its queue of candidate messages per topic.
     diagnostics_period_s: how often `/diagnostics` is published, seconds.
+    confirm_topic: `std_msgs/Bool` from the operator: true confirms the captured target,
+        false rejects it (`frontend.identity.confirm: operator`).
     """
 
     color_topic: str = "/camera/camera/color/image_raw"
@@ -39,6 +41,7 @@ class Ros2Config:
     range_topic: str = "~/range"
     estimate_topic: str = "~/estimate"
     diagnostics_topic: str = "/diagnostics"
+    confirm_topic: str = "~/confirm_target"
     frame_id: str = ""
     sync_slop_s: float = bounded(0.02, gt=0, le=10)
     sync_queue_size: int = bounded(10, ge=1, le=10_000)

@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import TYPE_CHECKING, Any
 
 from cbgraph.frontend.errors import NetworkError
@@ -31,7 +32,10 @@ class CameraFrontEnd:
     """`VisionFrontend` per frame.
 
     `last_report` is the last frame's `FrameReport` (S-H line, why a reading is missing);
-    `counters` and `notes` are the front end's own (None and empty before the first frame).
+    `last_identity` the target identity's state after it (`none`, `unconfirmed`,
+    `confirmed`; see `cbgraph.frontend.identity`), `last_notes` its notes (a capture, an
+    operator's answer); `counters` and `notes` are the front end's own (None and empty
+    before the first frame). `request_confirmation` passes the operator's answer on.
 
     Args:
         config: the whole `Config` (its `frontend` and `estimator.depth_noise` sections).
@@ -45,7 +49,10 @@ class CameraFrontEnd:
         self.config = config
         self.last_network_ns = 0
         self.last_report: FrameReport | None = None
+        self.last_identity = "none"
+        self.last_notes: tuple[str, ...] = ()
         self.vision: VisionFrontend | None = None
+        self._answers: list[bool] = []  # the operator's, before the network is built
         self.network_failures = 0
         if intrinsics is not None:
             self._build(intrinsics)
@@ -59,6 +66,9 @@ class CameraFrontEnd:
                 self.config.frontend, intrinsics, self.config.estimator.depth_noise
             )
             self.vision = vision
+            for answer in self._answers:
+                vision.request_confirmation(answer)
+            self._answers.clear()
         elif self.vision.intrinsics != intrinsics:
             # A new camera_info (another resolution): rebuild what depends on it.
             # The frame loop counts the change (`intrinsics_changes`); the counts go on.
@@ -69,6 +79,30 @@ class CameraFrontEnd:
             )
             self.vision.builder.counters = counters
         return self.vision
+
+    def request_confirmation(self, confirm: bool) -> None:
+        """The operator's answer about the captured target (True: it is the target; False:
+        capture someone else), from any thread; applied on the next frame."""
+        if self.vision is None:
+            self._answers.append(bool(confirm))
+        else:
+            self.vision.request_confirmation(confirm)
+
+    @property
+    def identity_summary(self) -> dict[str, Any]:
+        """The identity for `summary.json`: its state, how it is confirmed, its events (frame
+        numbers count from 0) and the lock's counts."""
+        if self.vision is None:
+            return {"state": "none"}
+        ident, lock = self.vision.identity, self.vision.lock
+        return {
+            "state": ident.state,
+            "confirm": ident.config.confirm,
+            "events": [dataclasses.asdict(e) for e in ident.events],
+            "swaps_undone": lock.swaps_undone,
+            "reacquired_by_appearance": lock.reacquired_by_appearance,
+            "ambiguous_frames": lock.ambiguous_frames,
+        }
 
     @property
     def counters(self) -> FrontendCounters | None:
@@ -111,6 +145,8 @@ class CameraFrontEnd:
         # The front end times its own network calls (detection or tracking, pose on a crop).
         self.last_network_ns = round(result.network_s * 1e9)
         self.last_report = result.report
+        self.last_identity = result.identity
+        self.last_notes = result.notes
         measurement: Measurement = result.report.measurement
         return measurement
 

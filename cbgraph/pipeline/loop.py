@@ -490,6 +490,7 @@ class FrameLoop:
             estimates=estimates,
             report=report,
             message=message,
+            identity=str(getattr(front_end, "last_identity", "")),
         )
         for sink in self.sinks:
             sink(output)
@@ -598,6 +599,7 @@ class FrameLoop:
             frame_t_ns=None if arrival is None else arrival.t_ns,
             estimates=estimates,
             message=message,
+            identity=str(getattr(self.front_end, "last_identity", "")),
         )
         for sink in self.sinks:
             sink(output)

@@ -121,6 +121,7 @@ _FRAME_COLUMNS = (
     "track_id",
     "keypoint_reason",
     "depth_reason",
+    "identity",
 )
 
 
@@ -204,6 +205,7 @@ class _Outputs:
                 "" if m.track_id is None else str(m.track_id),
                 keypoint_reason,
                 depth_reason,
+                out.identity,
             ]
         )
         self._frames_handle.flush()
@@ -361,6 +363,9 @@ def run_offline(
         if ground_truth is not None:
             result.warnings += ground_truth.warnings()
         result.warnings += list(getattr(front, "notes", []))
+        identity = getattr(front, "identity_summary", None)
+        if identity is not None:
+            result.counts["identity"] = identity
         if ground_truth is not None and records:
             try:
                 result.table = _table(records, estimates)

@@ -53,6 +53,9 @@ class LoopOutput:
         report: the front end's `cbgraph.frontend.measurement.FrameReport` for the frame
             where it makes one (the S-H line, why a reading is missing), else None.
         message: what went wrong, for a fault (the exception's text), else "".
+        identity: the target identity's state after the frame (`none`, `unconfirmed`,
+            `confirmed`, `cbgraph.frontend.identity`); "" for a front end without one (the
+            simulation's). Until it is `confirmed` the controller does not approach.
     """
 
     estimate: Estimate
@@ -65,6 +68,7 @@ class LoopOutput:
     estimates: Mapping[str, Estimate] = field(default_factory=dict)
     report: Any = None
     message: str = ""
+    identity: str = ""
 
     def __post_init__(self) -> None:
         if self.stale == (self.reason == ""):
@@ -72,6 +76,11 @@ class LoopOutput:
                 f"stale={self.stale} needs {'a' if self.stale else 'no'} reason, "
                 f"got {self.reason!r}"
             )
+
+    @property
+    def awaiting_confirmation(self) -> bool:
+        """A target is captured and the operator has not confirmed it yet."""
+        return self.identity == "unconfirmed"
 
     @property
     def age_s(self) -> float:

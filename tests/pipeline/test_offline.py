@@ -105,6 +105,25 @@ def rows(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(fh))
 
 
+def test_confirm_auto_confirms_the_captured_target(tmp_path: Path) -> None:
+    bag = tmp_path / "in"
+    write_run(bag, "mcap")
+    out = tmp_path / "out"
+    args = ["run", "--input", str(bag), "--output", str(out), "--no-progress"]
+    assert main([*args, "--confirm", "auto"]) == 0
+    identity = json.loads((out / "summary.json").read_text())["counts"]["identity"]
+    assert (identity["state"], identity["confirm"]) == ("confirmed", "auto")
+    captured, confirmed = identity["events"]
+    assert (captured["kind"], confirmed["kind"], confirmed["how"]) == (
+        "captured",
+        "confirmed",
+        "auto",
+    )
+    assert captured["frame"] == confirmed["frame"] and captured["t_ns"] == confirmed["t_ns"]
+    per_frame = [r["identity"] for r in rows(out / "frames.csv")]
+    assert per_frame[captured["frame"]] == "confirmed"
+
+
 @pytest.mark.parametrize(("storage", "suffix"), [("sqlite3", ""), ("mcap", ""), ("ros1", ".bag")])
 def test_round_trip(
     tmp_path: Path, storage: str, suffix: str, capsys: pytest.CaptureFixture[str]
@@ -138,6 +157,22 @@ def test_round_trip(
     assert c["frames_read"] == c["processed"] + c["unpaired_color"] + c["out_of_order_color"] == 8
     assert (c["processed"], c["unpaired_color"], c["without_person"]) == (7, 1, 1)
     assert c["with_ground_truth"] == 7 and c["no_ground_truth"] == 0
+
+    # The target was captured on the first frame with a person (no reference image) and,
+    # with nobody to confirm it, stays unconfirmed; frames.csv says so frame by frame.
+    identity = c["identity"]
+    assert (identity["state"], identity["confirm"], identity["swaps_undone"]) == (
+        "unconfirmed",
+        "operator",
+        0,
+    )
+    per_frame = [r["identity"] for r in rows(out / "frames.csv")]
+    first = per_frame.index("unconfirmed")
+    assert set(per_frame[:first]) <= {"none"} and set(per_frame[first:]) == {"unconfirmed"}
+    assert [(e["kind"], e["frame"], e["how"]) for e in identity["events"]] == [
+        ("captured", first, "body")
+    ]
+    assert f"target identity: unconfirmed (captured at frame {first} (body" in printed
 
     measured = rows(out / "measurements.csv")
     estimates = rows(out / "estimates_ekf.csv")
@@ -270,7 +305,9 @@ def test_error_mid_run_keeps_the_outputs_so_far(
     assert "cbgraph run: error: unsupported colour encoding 'yuv422'" in err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["completed"] is False
-    assert summary["error"].startswith("UnsupportedEncodingError: unsupported colour encoding 'yuv422'")
+    assert summary["error"].startswith(
+        "UnsupportedEncodingError: unsupported colour encoding 'yuv422'"
+    )
     assert summary["counts"]["processed"] == 4
     assert len(rows(out / "measurements.csv")) == 4
     kind = summary["estimators"][0]
@@ -320,7 +357,10 @@ def test_corrupt_frame_is_counted_and_the_run_goes_on(
     assert len(measurements) == N
     assert measurements[4]["keypoint_m"] == "" and measurements[4]["depth_m"] == ""
     frames = rows(out / "frames.csv")
-    assert list(frames[4].values())[-2:] == ["corrupt_frame", "corrupt_frame"]
+    assert (frames[4]["keypoint_reason"], frames[4]["depth_reason"]) == (
+        "corrupt_frame",
+        "corrupt_frame",
+    )
     kind = summary["estimators"][0]
     assert len(rows(out / f"estimates_{kind}.csv")) == N
     stats = counts["estimator_stats"][kind]
