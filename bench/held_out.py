@@ -99,18 +99,24 @@ class Series:
 
 
 def one_run(
-    job: tuple[str, Family, int, float | None, str],
+    job: tuple[str, Family, int, float | None, str, str | None],
 ) -> tuple[tuple[str, Family, int], str, dict[str, Series]]:
     """Every method on one (scenario, family, seed) stream; the EKF and smoother rows use
     the config `job[4]` (default.yaml unless --config says otherwise), the world is always
-    default.yaml's calibrated `sim:` section."""
-    scenario, family, seed, max_duration_s, config = job
+    default.yaml's calibrated `sim:` section; the stream comes from the paper's front end,
+    or from the `frontend:` section of the config `job[5]` (--stream-frontend)."""
+    scenario, family, seed, max_duration_s, config, stream_config = job
     cfg = load_config(config_path("default"))
     estimator = load_config(config_path(config)).estimator
     paper = load_config(config_path("paper")).estimator
     sim_cfg, draw = draw_world(cfg.sim, family, seed)
     run = simulate(scenario, seed, sim_cfg, max_duration_s=max_duration_s)
-    stream = run.measurements(PAPER_FRONTEND)
+    frontend = (
+        PAPER_FRONTEND
+        if stream_config is None
+        else load_config(config_path(stream_config)).frontend
+    )
+    stream = run.measurements(frontend)
     truth = run.truth_m
     raw = raw_series(stream)
     out: dict[str, Series] = {}
@@ -184,6 +190,7 @@ def report(
     argv: list[str],
     elapsed_s: float,
     config: str = "default",
+    stream_frontend: str | None = None,
 ) -> str:
     n_frames = sum(s[KEYPOINT].truth[0].size for s in runs.values())
     lines = [
@@ -197,7 +204,12 @@ def report(
         "",
         "The simulation is calibrated to the paper's single sources (docs/simulation.md); each",
         "run then draws the depth overshoot from its family and the person's scale (no estimator",
-        "config holds either). Every method runs on the same stream (the paper's front end).",
+        "config holds either). Every method runs on the same stream ("
+        + (
+            "the paper's front end)."
+            if stream_frontend is None
+            else f"the front end of {stream_frontend})."
+        ),
         "`paper EKF` is paper.yaml (the baseline rule's choice, docs/paper-mapping.md); the",
         f"EKF and the smoother are {'default.yaml' if config == 'default' else config}. "
         "Errors are pooled over every run of a row;",
@@ -358,12 +370,19 @@ def main(argv: list[str] | None = None) -> int:
         help="config for the EKF and smoother rows (default: default.yaml); with --development",
     )
     parser.add_argument(
+        "--stream-frontend",
+        default=None,
+        metavar="CFG",
+        help="the stream from this config's frontend: section instead of the paper's front "
+        "end (every method on it); with --development",
+    )
+    parser.add_argument(
         "--output", type=Path, default=REPO / "bench" / "results", help="results folder"
     )
     args = parser.parse_args(argv)
     scenarios = [s for s in args.scenarios.split(",") if s]
-    if args.config != "default" and not args.development:
-        parser.error("--config is for choosing settings: use it with --development")
+    if (args.config != "default" or args.stream_frontend) and not args.development:
+        parser.error("--config and --stream-frontend choose settings: use --development")
     unknown = sorted(set(scenarios) - set(SCENARIOS))
     if unknown:
         parser.error(f"unknown scenarios: {', '.join(unknown)}")
@@ -373,7 +392,7 @@ def main(argv: list[str] | None = None) -> int:
     seeds = seeds[: 1 if args.quick else None]
     max_duration_s = 20.0 if args.quick else None
     jobs = [
-        (s, f, seed, max_duration_s, args.config)
+        (s, f, seed, max_duration_s, args.config, args.stream_frontend)
         for s in scenarios
         for f in FAMILIES
         for seed in seeds
@@ -387,7 +406,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"[{i}/{len(jobs)}] {key[0]} {key[1]} seed {key[2]}", flush=True)
     command = ["python", "bench/held_out.py", *(sys.argv[1:] if argv is None else argv)]
     elapsed = time.perf_counter() - started
-    text = report(runs, draws, scenarios, seeds, command, elapsed, args.config)
+    text = report(
+        runs, draws, scenarios, seeds, command, elapsed, args.config, args.stream_frontend
+    )
     args.output.mkdir(parents=True, exist_ok=True)
     stem = "held_out-development" if args.development else "held_out"
     out = args.output / (f"{stem}-quick.md" if args.quick else f"{stem}.md")

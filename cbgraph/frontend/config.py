@@ -213,7 +213,9 @@ class DepthSamplingConfig:
     min_m, max_m: valid range, metres (D435: about 0.26 m minimum).
     statistic: `mean` (the paper), `median` or `trimmed_mean` (`trim_fraction` each end).
     min_valid: fewer valid samples than this gives no depth reading (counted).
-    sigma: `samples` (spread + sensor model, see `depth_sigma_from_samples`) or `none`
+    sigma: `samples` (spread + sensor model, see `depth_sigma_from_samples`), `mixture`
+        (and a second cluster of samples as a possible truth: a reflection, the
+        background), or `none`
         (leave it to the estimator's depth noise model, the paper's R).
     """
 
@@ -226,7 +228,7 @@ class DepthSamplingConfig:
     statistic: DepthStatistic = "median"
     trim_fraction: float = bounded(0.1, ge=0, lt=0.5)
     min_valid: int = bounded(10, ge=1, le=100_000)
-    sigma: Literal["samples", "none"] = "samples"
+    sigma: Literal["samples", "mixture", "none"] = "samples"
 
     def __post_init__(self) -> None:
         if self.samples is not None and self.samples < 2:

@@ -219,7 +219,9 @@ class MeasurementBuilder:
             else:
                 depth = samples.statistic(d.statistic, d.trim_fraction)
                 assert depth is not None
-                sigma = depth_sigma_from_samples(samples, depth, d.statistic, self.depth_noise)
+                sigma = depth_sigma_from_samples(
+                    samples, depth, d.statistic, self.depth_noise, mixture=d.sigma == "mixture"
+                )
         return PersonAnalysis(person, line, None, samples, depth, sigma, reason, mono, every)
 
     def build(
@@ -278,7 +280,7 @@ class MeasurementBuilder:
             keypoint_sigma = None
         if a.depth_m is None:
             c.depth_missing += 1
-        depth_sigma = a.depth_sigma_m if self.config.depth.sigma == "samples" else None
+        depth_sigma = a.depth_sigma_m if self.config.depth.sigma != "none" else None
         m = Measurement(
             t_ns=t_ns,
             keypoint_m=keypoint_m,

@@ -324,6 +324,8 @@ def depth_sigma_from_samples(
     value_m: float,
     kind: DepthStatistic,
     noise: DepthNoiseConfig,
+    *,
+    mixture: bool = False,
 ) -> float:
     """Standard deviation of the per-frame depth statistic, metres.
 
@@ -333,6 +335,13 @@ def depth_sigma_from_samples(
     samples' own spread (a line that crosses the background or a hole spreads wide). For the
     median and trimmed mean the spread is the MAD scaled to a Gaussian sigma (1.4826 MAD),
     and c = 1.2533 for the median (its asymptotic efficiency), 1 otherwise.
+
+    With `mixture` (`depth.sigma: mixture`): a line partly on something else (a
+    reflection, the background, an arm) has a second cluster of samples, and the truth may
+    be that cluster rather than the statistic's. The samples farther than 3 sensor sigmas
+    from the statistic (share q, mean squared distance g^2) add the mixture's variance
+    q g^2 = mean over all samples of dev^2 [|dev| > 3 sensor]. A clean line adds about
+    0.03 sensor^2.
     """
     sensor = depth_sigma_m(noise, value_m, None)
     n = samples.n_valid
@@ -344,4 +353,8 @@ def depth_sigma_from_samples(
     else:
         spread = 1.4826 * float(np.median(np.abs(v - np.median(v))))
         c = 1.2533 if kind == "median" else 1.0
-    return float(math.sqrt(sensor**2 + (c * spread) ** 2 / n))
+    variance = sensor**2 + (c * spread) ** 2 / n
+    if mixture:
+        dev = v - value_m
+        variance += float(np.mean(np.where(np.abs(dev) > 3.0 * sensor, dev * dev, 0.0)))
+    return float(math.sqrt(variance))

@@ -372,8 +372,10 @@ def _measure(
     depth_sigma: float | None = None
     if samples.n_valid >= cfg.min_valid:
         depth_m = samples.statistic(cfg.statistic, cfg.trim_fraction)
-        if depth_m is not None and cfg.sigma == "samples":
-            depth_sigma = depth_sigma_from_samples(samples, depth_m, cfg.statistic, _SENSOR_NOISE)
+        if depth_m is not None and cfg.sigma != "none":
+            depth_sigma = depth_sigma_from_samples(
+                samples, depth_m, cfg.statistic, _SENSOR_NOISE, mixture=cfg.sigma == "mixture"
+            )
     return Measurement(
         t_ns=t_ns,
         keypoint_m=mono.distance_m,

@@ -226,6 +226,21 @@ def test_sigma_combines_sensor_and_spread() -> None:
     )
 
 
+def test_mixture_sigma_counts_a_second_cluster() -> None:
+    d435 = DepthNoiseConfig(kind="d435i")
+    sensor = 4 * 0.08 / (645 * 0.05) + 0.02  # at 2 m
+    # 7 samples at 2 m, 3 on a reflection at 2.6 m: the median is 2 m; q = 0.3, g = 0.6
+    s = samples_of([2.0] * 7 + [2.6] * 3)
+    plain = depth_sigma_from_samples(s, 2.0, "median", d435)
+    mixed = depth_sigma_from_samples(s, 2.0, "median", d435, mixture=True)
+    assert mixed == pytest.approx(math.sqrt(plain**2 + 0.3 * 0.6**2))
+    # within 3 sensor sigmas nothing is added
+    near = samples_of([2.0] * 7 + [2.0 + 2.9 * sensor] * 3)
+    assert depth_sigma_from_samples(near, 2.0, "median", d435, mixture=True) == pytest.approx(
+        depth_sigma_from_samples(near, 2.0, "median", d435)
+    )
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     x0=st.floats(-20, 120),

@@ -64,3 +64,22 @@ def test_verdicts_on_hand_made_errors(bench: ModuleType) -> None:
     assert "7-10 m pooled: smoother RMSE" not in v  # no frames there: no verdict
     assert v["negative distances, every method"] == ("1", "**missed**")
     assert "2 of 7 targets met." in text
+
+
+def test_stream_frontend_puts_every_method_on_that_stream(bench: ModuleType) -> None:
+    """--stream-frontend: the stream from a config's front end (here default.yaml's median
+    depth) instead of the paper's (mean depth); the single sources change with it, and the
+    report says which front end it was."""
+    repo = Path(__file__).resolve().parents[2]
+    own = str(repo / "bench" / "configs" / "own_frontend.yaml")
+    job = ("lateral", "none", 0, 3.0, "default")
+    _, _, paper = bench.one_run((*job, None))
+    _, _, median = bench.one_run((*job, own))
+    d_paper = np.concatenate(paper[bench.DEPTH].est)
+    d_median = np.concatenate(median[bench.DEPTH].est)
+    assert d_paper.shape == d_median.shape
+    ok = np.isfinite(d_paper) & np.isfinite(d_median)
+    assert ok.sum() > 50 and not np.allclose(d_paper[ok], d_median[ok])
+    runs = {("lateral", "none", 0): median}
+    text = bench.report(runs, {k: "draw" for k in runs}, ["lateral"], [0], ["x"], 1.0, "default", own)
+    assert f"Every method runs on the same stream (the front end of {own})." in text
