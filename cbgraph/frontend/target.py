@@ -94,16 +94,22 @@ class TargetLock:
         self.switches = 0
         self.touching_ids: set[int] = set()
 
+    def _banned(self, p: PersonObservation) -> bool:
+        return p.track_id is not None and p.track_id in self.banned_ids
+
     def _diag(self, image_shape: tuple[int, int]) -> float:
         return math.hypot(image_shape[0], image_shape[1])
 
     def _select(
         self,
-        people: Sequence[PersonObservation],
+        everyone: Sequence[PersonObservation],
         image_shape: tuple[int, int],
         face_distance: Mapping[int, float] | None,
         have_reference: bool,
     ) -> tuple[PersonObservation | None, str]:
+        """The first lock by `select` among the people whose track ids are not banned;
+        `face_distance` is keyed by the index into `everyone`."""
+        people = [p for p in everyone if not self._banned(p)]
         sel = self.config.select
         if sel == "face" and not have_reference:
             return (
@@ -112,7 +118,11 @@ class TargetLock:
             )
         if sel == "face":
             if face_distance:
-                scored = [(face_distance[i], p) for i, p in enumerate(people) if i in face_distance]
+                scored = [
+                    (face_distance[i], p)
+                    for i, p in enumerate(everyone)
+                    if i in face_distance and not self._banned(p)
+                ]
                 if scored:
                     d, p = min(scored, key=lambda s: s[0])
                     return p, f"face distance {d:.3f}"
@@ -203,7 +213,7 @@ class TargetLock:
         """The person nearest the appearance model within `limit`: (index, distance)."""
         best: tuple[int, float] | None = None
         for i, d in identity.items():
-            if i == exclude or i >= len(people) or people[i].track_id in self.banned_ids:
+            if i == exclude or i >= len(people) or self._banned(people[i]):
                 continue
             if d <= limit and (best is None or d < best[1]):
                 best = (i, d)
@@ -231,7 +241,7 @@ class TargetLock:
             have_reference: False when there is no reference of any kind yet: `select:
                 face` then takes the largest person, to be captured.
         """
-        allowed = [p for p in people if p.track_id is None or p.track_id not in self.banned_ids]
+        allowed = [p for p in people if not self._banned(p)]
         if not self.locked:
             if not allowed:
                 return TargetDecision(None, None, "none", note="no person in the frame")
@@ -246,7 +256,7 @@ class TargetLock:
                     people,
                     image_shape,
                 )
-            p, why = self._select(allowed, image_shape, face_distance, have_reference)
+            p, why = self._select(people, image_shape, face_distance, have_reference)
             if p is None:
                 return TargetDecision(None, None, "none", note=why)
             return self._take(p, "acquired", why, people, image_shape)
@@ -309,7 +319,11 @@ class TargetLock:
             candidate: PersonObservation | None = None
             why = ""
             if face_distance:
-                scored = [(face_distance[i], p) for i, p in enumerate(people) if i in face_distance]
+                scored = [
+                    (face_distance[i], p)
+                    for i, p in enumerate(people)
+                    if i in face_distance and not self._banned(p)
+                ]
                 if scored:
                     d, candidate = min(scored, key=lambda s: s[0])
                     why = (

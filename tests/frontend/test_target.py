@@ -199,3 +199,12 @@ def test_banned_ids_are_never_selected_and_face_without_reference_takes_the_larg
     lock.banned_ids.add(5)
     d = lock.update(people, SHAPE, have_reference=False)
     assert d.track_id == 7
+
+
+def test_face_selection_skips_a_banned_track_and_keeps_its_indices() -> None:
+    lock = TargetLock(TargetConfig(select="face"))
+    lock.banned_ids.add(7)
+    people = [at(100, 200, 7), at(300, 200, 8), at(500, 300, 5)]
+    # index 0 (banned) matches best; the face distances are indexed into all people
+    d = lock.update(people, SHAPE, {0: 0.30, 1: 0.45, 2: 0.50})
+    assert (d.track_id, d.note) == (8, "face distance 0.450")
