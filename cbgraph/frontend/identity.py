@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 from cbgraph.frontend.appearance import Appearance, appearance_distance, describe_body
 from cbgraph.frontend.config import IdentityConfig
 from cbgraph.frontend.measurement import PersonObservation
+from cbgraph.frontend.target import iou
 
 if TYPE_CHECKING:
     from cbgraph.frontend.face import FaceIdentifier
@@ -57,6 +58,12 @@ class IdentityEvent:
     t_ns: int
     track_id: int | None
     how: str
+
+
+def _describe(image_bgr: NDArray[np.uint8], person: PersonObservation) -> Appearance:
+    return describe_body(
+        image_bgr, person.box_xyxy_px, person.keypoints_xy_px, person.keypoint_conf
+    )
 
 
 class TargetIdentity:
@@ -113,7 +120,7 @@ class TargetIdentity:
         for i, p in enumerate(people):
             distance: float | None = None
             if self.config.body:
-                desc = describe_body(image_bgr, p.box_xyxy_px, p.keypoints_xy_px, p.keypoint_conf)
+                desc = _describe(image_bgr, p)
                 self._descriptors[i] = desc
                 if self.body is not None:
                     distance = appearance_distance(desc, self.body)
@@ -144,11 +151,9 @@ class TargetIdentity:
         touch the target's (a clean view of them), by track id; the newest `MAX_OTHERS`."""
         if not (self.config.body and self.config.others):
             return
-        t = people[target_index].box_xyxy_px
+        target = people[target_index].box_xyxy_px
         for i, p in enumerate(people):
-            b = p.box_xyxy_px
-            apart = b[2] <= t[0] or t[2] <= b[0] or b[3] <= t[1] or t[3] <= b[1]
-            if i == target_index or p.track_id is None or not apart:
+            if i == target_index or p.track_id is None or iou(p.box_xyxy_px, target) > 0.0:
                 continue
             self.others.pop(p.track_id, None)
             self.others[p.track_id] = self._descriptor(image_bgr, people, i)
@@ -159,10 +164,7 @@ class TargetIdentity:
         self, image_bgr: NDArray[np.uint8], people: Sequence[PersonObservation], index: int
     ) -> Appearance:
         desc = self._descriptors.get(index)
-        if desc is None:
-            p = people[index]
-            desc = describe_body(image_bgr, p.box_xyxy_px, p.keypoints_xy_px, p.keypoint_conf)
-        return desc
+        return desc if desc is not None else _describe(image_bgr, people[index])
 
     def capture(
         self,

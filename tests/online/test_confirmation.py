@@ -9,7 +9,6 @@ import io
 import os
 import re
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,7 +22,7 @@ from cbgraph.online.confirm import ConsoleConfirmation
 from cbgraph.online.ros_convert import RosbagsMessages, apply_confirmation
 from cbgraph.pipeline.frontends import CameraFrontEnd, MeasurementFrontEnd
 from cbgraph.pipeline.loop import FrameLoop
-from cbgraph.sample.scenes import FPS, make_scene, sprites_from_photo
+from cbgraph.sample.scenes import FPS, make_scene, scene_cast, scene_people
 from cbgraph.sources.bag import Frame
 from cbgraph.sources.feed import LockstepFeed
 from estimators.registry import create
@@ -34,16 +33,12 @@ ANSWER_AT = 5  # the operator answers while the loop handles this output
 
 @pytest.fixture(scope="module")
 def frames():  # type: ignore[no-untyped-def]
-    import importlib.resources
-
     from cbgraph.frontend.config import PoseConfig
-    from cbgraph.frontend.pose import PoseNetwork, read_color
+    from cbgraph.frontend.pose import PoseNetwork
 
     os.environ.setdefault("YOLO_OFFLINE", "1")
-    bus = read_color(Path(str(importlib.resources.files("ultralytics") / "assets" / "bus.jpg")))
-    people = PoseNetwork(PoseConfig()).detect(bus)
-    whole = [p for p in people if p.keypoint_conf[[5, 6, 11, 12]].min() > 0.8]
-    scene = make_scene("crossing_behind", *sprites_from_photo(bus, whole, "bus")[:2])
+    sprites = scene_people(PoseNetwork(PoseConfig()).detect, None)
+    scene = make_scene("crossing_behind", *scene_cast(sprites, "crossing_behind"))
     depth = np.zeros((480, 640), dtype=np.float32)
     return [
         Frame(round(k * 1e9 / FPS), f.image, depth, K, round(k * 1e9 / FPS))
