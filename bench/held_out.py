@@ -1,8 +1,10 @@
 """The final tables (issue 14): every scenario x the held-back seeds x every overshoot family,
 with person scales 0.85-1.12 (`cbgraph.sim.families`), none of which any estimator config or
-any other table has seen. Each run gives one measurement stream (the paper's front end) and
-every method runs on it: keypoint alone, depth alone, the paper baseline (paper.yaml),
-default.yaml's EKF and default.yaml's smoother (1 s lag, online and smoothed).
+any other table has seen. Each row runs on the stream the rule of docs/paper-mapping.md
+("Which stream each row runs on") gives it: default.yaml's EKF and smoother (1 s lag, online
+and smoothed) and the keypoint alone on default.yaml's front end, the depth alone as the
+median over the whole line and as the paper's mean, the paper baseline (paper.yaml) on the
+paper's front end and on default.yaml's.
 
 It reports, per scenario, per range band and per family: the paper's |mean|, RMSE and std,
 NEES and the share of errors within 2 sigma, and then checks issue 14's targets one by one
@@ -62,12 +64,15 @@ from cbgraph.sim.families import (  # noqa: E402
 )
 from cbgraph.sinks.tables import TableRow, paper_table  # noqa: E402
 
-KEYPOINT, DEPTH = "keypoint only", "depth only"
+KEYPOINT, DEPTH, DEPTH_MEAN = "keypoint only", "depth only (median)", "depth only (mean)"
 PAPER_EKF = "paper EKF (paper.yaml)"
+PAPER_EKF_OWN = "paper EKF on default.yaml's front end"
 EKF = "EKF (default.yaml)"
 SMOOTHER = "smoother 1 s (online)"
 SMOOTHED = "smoother 1 s (smoothed)"
-METHODS = (KEYPOINT, DEPTH, PAPER_EKF, EKF, SMOOTHER, SMOOTHED)
+METHODS = (KEYPOINT, DEPTH, DEPTH_MEAN, PAPER_EKF, PAPER_EKF_OWN, EKF, SMOOTHER, SMOOTHED)
+SINGLE_SOURCES = (KEYPOINT, DEPTH, DEPTH_MEAN)  # the better single source: the lowest
+PAPER_BASELINES = (PAPER_EKF, PAPER_EKF_OWN)  # the paper baseline: the lower
 LAG_S = 1.0
 
 # Issue 14's targets.
@@ -99,34 +104,38 @@ class Series:
 
 
 def one_run(
-    job: tuple[str, Family, int, float | None, str, str | None],
+    job: tuple[str, Family, int, float | None, str],
 ) -> tuple[tuple[str, Family, int], str, dict[str, Series]]:
-    """Every method on one (scenario, family, seed) stream; the EKF and smoother rows use
-    the config `job[4]` (default.yaml unless --config says otherwise), the world is always
-    default.yaml's calibrated `sim:` section; the stream comes from the paper's front end,
-    or from the `frontend:` section of the config `job[5]` (--stream-frontend)."""
-    scenario, family, seed, max_duration_s, config, stream_config = job
+    """Every method on one (scenario, family, seed) world, each on its stream (the module
+    docstring): the EKF and smoother rows and their front end come from the config `job[4]`
+    (default.yaml unless --config says otherwise); the world is always default.yaml's
+    calibrated `sim:` section."""
+    scenario, family, seed, max_duration_s, config = job
     cfg = load_config(config_path("default"))
-    estimator = load_config(config_path(config)).estimator
+    own = load_config(config_path(config))
     paper = load_config(config_path("paper")).estimator
     sim_cfg, draw = draw_world(cfg.sim, family, seed)
     run = simulate(scenario, seed, sim_cfg, max_duration_s=max_duration_s)
-    frontend = (
-        PAPER_FRONTEND
-        if stream_config is None
-        else load_config(config_path(stream_config)).frontend
-    )
-    stream = run.measurements(frontend)
+    stream = run.measurements(own.frontend)
+    whole_line = replace(own.frontend, depth=replace(own.frontend.depth, second_surface=False))
+    one_surface = stream if whole_line == own.frontend else run.measurements(whole_line)
+    paper_stream = run.measurements(PAPER_FRONTEND)
     truth = run.truth_m
-    raw = raw_series(stream)
     out: dict[str, Series] = {}
-    for label, values in ((KEYPOINT, raw.keypoint_m), (DEPTH, raw.depth_m)):
+    for label, values in (
+        (KEYPOINT, raw_series(stream).keypoint_m),
+        (DEPTH, raw_series(one_surface).depth_m),
+        (DEPTH_MEAN, raw_series(paper_stream).depth_m),
+    ):
         out[label] = Series([values], [np.full_like(values, np.nan)], [truth])
+    estimator = own.estimator
     smoother = replace(
         estimator, kind="smoother", smoother=replace(estimator.smoother, lag_s=LAG_S)
     )
-    configs = {PAPER_EKF: paper, EKF: replace(estimator, kind="ekf"), SMOOTHER: smoother}
-    results = run_estimators(configs, stream)
+    results = run_estimators(
+        {PAPER_EKF_OWN: paper, EKF: replace(estimator, kind="ekf"), SMOOTHER: smoother}, stream
+    )
+    results.update(run_estimators({PAPER_EKF: paper}, paper_stream))
     for label, (estimates, _) in results.items():
         s = online_series(estimates)
         lost = sum(e.status == "lost" for e in estimates)
@@ -190,9 +199,9 @@ def report(
     argv: list[str],
     elapsed_s: float,
     config: str = "default",
-    stream_frontend: str | None = None,
 ) -> str:
     n_frames = sum(s[KEYPOINT].truth[0].size for s in runs.values())
+    own_name = "default.yaml" if config == "default" else config
     lines = [
         f"# {'Final tables' if seed_use(seeds[0]) == 'held back' else 'Development run'}: "
         f"{seed_use(seeds[0])} seeds, every overshoot family, person scales 0.85-1.12",
@@ -204,15 +213,13 @@ def report(
         "",
         "The simulation is calibrated to the paper's single sources (docs/simulation.md); each",
         "run then draws the depth overshoot from its family and the person's scale (no estimator",
-        "config holds either). Every method runs on the same stream ("
-        + (
-            "the paper's front end)."
-            if stream_frontend is None
-            else f"the front end of {stream_frontend})."
-        ),
-        "`paper EKF` is paper.yaml (the baseline rule's choice, docs/paper-mapping.md); the",
-        f"EKF and the smoother are {'default.yaml' if config == 'default' else config}. "
-        "Errors are pooled over every run of a row;",
+        "config holds either). Each row runs on the stream the rule of docs/paper-mapping.md",
+        '("Which stream each row runs on", fixed before these numbers) gives it: the EKF, the',
+        f"smoother and the keypoint on the front end of {own_name}; the depth alone as the",
+        "median over the whole S-H line and as the paper's mean; `paper EKF` (paper.yaml, the",
+        "baseline rule's choice) on the paper's front end and on default.yaml's. The better",
+        "single source is the lowest of the three single-source rows, the paper baseline the",
+        "lower of the two paper EKF rows. Errors are pooled over every run of a row;",
         "NEES (1 is right) and the share within 2 sigma are over the frames with a variance.",
         "",
     ]
@@ -277,14 +284,14 @@ def report(
 
     for s in scenarios:
         c = {m: cell(by_scenario[s][m]) for m in METHODS}
-        best = min(c[KEYPOINT].rmse_cm, c[DEPTH].rmse_cm)
+        best = min(c[m].rmse_cm for m in SINGLE_SOURCES)
         check(
             f"{s}: smoother <= better single source",
             f"{f2(c[SMOOTHER].rmse_cm)} vs {f2(best)}",
             "<=",
             c[SMOOTHER].rmse_cm <= best,
         )
-        ratio = c[SMOOTHER].rmse_cm / c[PAPER_EKF].rmse_cm
+        ratio = c[SMOOTHER].rmse_cm / min(c[m].rmse_cm for m in PAPER_BASELINES)
         check(
             f"{s}: smoother / paper EKF", f"{ratio:.2f}", f"<= {PAPER_RATIO}", ratio <= PAPER_RATIO
         )
@@ -305,11 +312,11 @@ def report(
         for band in RANGE_BANDS_M:
             cb = {
                 m: cell(by_scenario[s][m], lambda t, b=band: band_mask(t, b))
-                for m in (KEYPOINT, DEPTH, SMOOTHER)
+                for m in (*SINGLE_SOURCES, SMOOTHER)
             }
             if cb[SMOOTHER].n == 0:
                 continue
-            best_b = min(cb[KEYPOINT].rmse_cm, cb[DEPTH].rmse_cm)
+            best_b = min(cb[m].rmse_cm for m in SINGLE_SOURCES)
             check(
                 f"{s} {band_label(band)}: smoother <= better single source",
                 f"{f2(cb[SMOOTHER].rmse_cm)} vs {f2(best_b)}",
@@ -335,7 +342,7 @@ def report(
         f"{met} of {len(checks)} targets met.",
         "",
     ]
-    lost = {m: everything[m].lost for m in (PAPER_EKF, EKF, SMOOTHER)}
+    lost = {m: everything[m].lost for m in (*PAPER_BASELINES, EKF, SMOOTHER)}
     lines += [
         "Rows the frame loop marked `lost` (an empty distance): "
         + ", ".join(f"{m} {n}" for m, n in lost.items())
@@ -367,22 +374,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--config",
         default="default",
-        help="config for the EKF and smoother rows (default: default.yaml); with --development",
-    )
-    parser.add_argument(
-        "--stream-frontend",
-        default=None,
-        metavar="CFG",
-        help="the stream from this config's frontend: section instead of the paper's front "
-        "end (every method on it); with --development",
+        help="config for the EKF and smoother rows and their front end (default: "
+        "default.yaml); with --development",
     )
     parser.add_argument(
         "--output", type=Path, default=REPO / "bench" / "results", help="results folder"
     )
     args = parser.parse_args(argv)
     scenarios = [s for s in args.scenarios.split(",") if s]
-    if (args.config != "default" or args.stream_frontend) and not args.development:
-        parser.error("--config and --stream-frontend choose settings: use --development")
+    if args.config != "default" and not args.development:
+        parser.error("--config chooses settings: use --development")
     unknown = sorted(set(scenarios) - set(SCENARIOS))
     if unknown:
         parser.error(f"unknown scenarios: {', '.join(unknown)}")
@@ -392,7 +393,7 @@ def main(argv: list[str] | None = None) -> int:
     seeds = seeds[: 1 if args.quick else None]
     max_duration_s = 20.0 if args.quick else None
     jobs = [
-        (s, f, seed, max_duration_s, args.config, args.stream_frontend)
+        (s, f, seed, max_duration_s, args.config)
         for s in scenarios
         for f in FAMILIES
         for seed in seeds
@@ -406,9 +407,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"[{i}/{len(jobs)}] {key[0]} {key[1]} seed {key[2]}", flush=True)
     command = ["python", "bench/held_out.py", *(sys.argv[1:] if argv is None else argv)]
     elapsed = time.perf_counter() - started
-    text = report(
-        runs, draws, scenarios, seeds, command, elapsed, args.config, args.stream_frontend
-    )
+    text = report(runs, draws, scenarios, seeds, command, elapsed, args.config)
     args.output.mkdir(parents=True, exist_ok=True)
     stem = "held_out-development" if args.development else "held_out"
     out = args.output / (f"{stem}-quick.md" if args.quick else f"{stem}.md")

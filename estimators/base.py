@@ -12,7 +12,7 @@ from typing import ClassVar, NamedTuple, Protocol, runtime_checkable
 from estimators.config import EstimatorConfig, KeypointCheckConfig
 from estimators.errors import StampError
 from estimators.noise import depth_sigma_m, keypoint_sigma_m, with_overshoot_sigma_m
-from estimators.records import Estimate, Measurement, SmoothedEstimate
+from estimators.records import Estimate, Measurement, SmoothedEstimate, usable
 
 __all__ = [
     "MAX_EGO_MPS",
@@ -114,6 +114,7 @@ class EstimatorStats:
     keypoint_rejected: int = 0  # keypoints dropped by `keypoint_check` (depth disagreed)
     keypoint_foreshortened: int = 0  # of those, for the torso's tilt (`max_width_ratio`)
     keypoint_derivative_rejected: int = 0  # keypoints dropped by `keypoint_derivative`
+    depth_second_surface: int = 0  # frames whose depth came from `Measurement.depth_alt_m`
     gate_recoveries: int = 0  # lock-outs ended by the gate's recovery (`gate.recover`)
     jump_restarts: int = 0  # tracks started anew on a jump of both sensors (`gate.restart_after`)
     smoothed_skipped: int = 0  # smoother frames never reported as smoothed (see above)
@@ -184,6 +185,22 @@ class DepthHistory:
             tolerance_m += cfg.max_rate_mps * (t_ns - t_j) * 1e-9
             agree += abs(depth_m - d_j) <= tolerance_m
         return agree >= cfg.min_agree and 2 * agree > kept
+
+    def newest(self, t_ns: int) -> tuple[int, float, float] | None:
+        """(t_ns, depth_m, sigma_m) of the newest kept reading no older than `history_s`."""
+        if not self._readings:
+            return None
+        newest = self._readings[-1]
+        if newest[0] >= t_ns or newest[0] < t_ns - round(self.config.history_s * 1e9):
+            return None
+        return newest
+
+    @staticmethod
+    def closeness(reading: tuple[int, float, float], depth_m: float, sigma_m: float) -> float:
+        """|d - d_j| / sqrt(sigma^2 + sigma_j^2): how many sigmas of their difference apart
+        `depth_m` and the kept `reading` are."""
+        _, d_j, sigma_j = reading
+        return abs(depth_m - d_j) / math.sqrt(sigma_m * sigma_m + sigma_j * sigma_j)
 
     @property
     def last_consistent(self) -> tuple[int, float, float] | None:
@@ -319,6 +336,10 @@ class MeasurementGuard:
                 check_d_sigma = with_overshoot_sigma_m(cfg.depth_noise, depth_m, d_sigma)
                 if not cfg.depth_bias.enabled:
                     d_sigma = check_d_sigma
+            if depth_m is not None and d_sigma is not None and check_d_sigma is not None:
+                depth_m, d_sigma, check_d_sigma = self._surface(
+                    measurement, depth_m, d_sigma, check_d_sigma
+                )
         else:
             if depth_m is not None:
                 self.stats.invalid_depths += 1
@@ -348,6 +369,44 @@ class MeasurementGuard:
                 keypoint_m, kp_sigma = None, None
         teaches = depth_trusted and not _tilted(measurement, cfg.scale.teach_max_width_ratio)
         return Readings(keypoint_m, kp_sigma, depth_m, d_sigma, teaches)
+
+    def _surface(
+        self, measurement: Measurement, depth_m: float, sigma_m: float, check_sigma_m: float
+    ) -> tuple[float, float, float]:
+        """(depth, sigma, sigma the keypoint check judges by): the reading of the surface
+        the depth history vouches for. A line that crossed two surfaces (`depth_alt_m`)
+        reads the larger one, which is a reflection or the background when it covers most
+        of the line; the other surface is taken when only it agrees with the recent
+        history (`DepthHistory.consistent`), counted in `stats.depth_second_surface`. The
+        chosen reading joins the history, so a reflection lasting several frames never
+        vouches for itself. Without `keypoint_check` there is no history and no choice."""
+        history = self._depth_history
+        alt_m = measurement.depth_alt_m
+        if history is None or not usable(alt_m) or not _plausible_reading(alt_m):
+            return depth_m, sigma_m, check_sigma_m
+        assert alt_m is not None
+        cfg = self.config
+        alt_sigma = _plausible_sigma(
+            depth_sigma_m(cfg.depth_noise, alt_m, measurement.depth_alt_sigma_m)
+        )
+        if alt_sigma is None:
+            return depth_m, sigma_m, check_sigma_m
+        t_ns = measurement.t_ns
+        alt_check = with_overshoot_sigma_m(cfg.depth_noise, alt_m, alt_sigma)
+        vouched = history.consistent(t_ns, depth_m, check_sigma_m)
+        if vouched == history.consistent(t_ns, alt_m, alt_check):
+            # Both (or neither): the history's rate allowance spans several frames, so a
+            # reflection of +0.7 m agrees with readings 0.1 s old; the surface nearer the
+            # newest reading, in sigmas of the difference, is the person's.
+            newest = history.newest(t_ns)
+            if newest is None or history.closeness(newest, depth_m, check_sigma_m) <= (
+                history.closeness(newest, alt_m, alt_check)
+            ):
+                return depth_m, sigma_m, check_sigma_m
+        elif vouched:
+            return depth_m, sigma_m, check_sigma_m
+        self.stats.depth_second_surface += 1
+        return alt_m, alt_sigma if cfg.depth_bias.enabled else alt_check, alt_check
 
     def _derivative_rejected(self, t_ns: int, keypoint_m: float, sigma_m: float) -> bool:
         """Algorithm 1's S-H derivative filter (`keypoint_derivative`): whether the keypoint

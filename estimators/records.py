@@ -38,6 +38,9 @@ class Measurement:
         keypoint_sigma_m: its standard deviation, metres; None lets the noise model decide.
         depth_m: depth sampled along the S-H line, metres.
         depth_sigma_m: its standard deviation, metres; None lets the noise model decide.
+        depth_alt_m, depth_alt_sigma_m: the reading of a second surface the line crosses
+            (`frontend.depth.second_surface`), metres; an estimator with a depth history
+            (`keypoint_check`) takes it when only it follows that history.
         sh_px: S-H line length, pixels.
         depth_valid_count: number of valid (non-zero, in-range) depth samples along the line.
         keypoint_confidence: lowest confidence of the four S-H keypoints, 0..1.
@@ -59,6 +62,8 @@ class Measurement:
     track_id: int | None = None
     ego_velocity_mps: float | None = None
     shoulder_width_px: float | None = None
+    depth_alt_m: float | None = None
+    depth_alt_sigma_m: float | None = None
 
     @property
     def has_keypoint(self) -> bool:

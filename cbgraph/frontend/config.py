@@ -217,6 +217,11 @@ class DepthSamplingConfig:
         (and a second cluster of samples as a possible truth: a reflection, the
         background), or `none`
         (leave it to the estimator's depth noise model, the paper's R).
+    second_surface: a line that crosses two surfaces (its samples split at a gap wider
+        than `surface_gap_sigma` sensor sigmas, each part at least `surface_min_share` of
+        them; `shline.split_surfaces`) reads the larger part, and the smaller part's
+        reading travels as `Measurement.depth_alt_m`: the estimator takes it instead when
+        only it agrees with the depth's recent history (a reflection on most of the line).
     """
 
     samples: int | None = bounded(None, ge=2, le=100_000)
@@ -229,6 +234,9 @@ class DepthSamplingConfig:
     trim_fraction: float = bounded(0.1, ge=0, lt=0.5)
     min_valid: int = bounded(10, ge=1, le=100_000)
     sigma: Literal["samples", "mixture", "none"] = "samples"
+    second_surface: bool = False
+    surface_gap_sigma: float = bounded(4.0, gt=0, le=1e3)
+    surface_min_share: float = bounded(0.2, gt=0, le=0.5)
 
     def __post_init__(self) -> None:
         if self.samples is not None and self.samples < 2:

@@ -24,7 +24,7 @@ from cbgraph.frontend.shline import (
     DepthSamples,
     ShLine,
     ShLineMissing,
-    depth_sigma_from_samples,
+    depth_reading,
     sample_depth_along_line,
     sh_line_from_keypoints,
 )
@@ -75,6 +75,7 @@ class PersonAnalysis:
     depth_m, depth_sigma_m: the configured statistic and its sigma, or None with
         `depth_reason` saying why.
     monocular: the configured model's estimate; `all_monocular`: every model's.
+    depth_alt_m, depth_alt_sigma_m: a second surface's reading (`depth.second_surface`).
     """
 
     person: PersonObservation
@@ -86,6 +87,8 @@ class PersonAnalysis:
     depth_reason: str | None
     monocular: MonocularEstimate | None
     all_monocular: tuple[MonocularEstimate, ...] = ()
+    depth_alt_m: float | None = None
+    depth_alt_sigma_m: float | None = None
 
 
 @dataclass(frozen=True)
@@ -126,6 +129,7 @@ class FrontendCounters:
     partial_line: int = 0
     keypoint_missing: int = 0
     depth_missing: int = 0
+    two_surfaces: int = 0  # lines whose depth crossed two surfaces (`depth.second_surface`)
     line_missing_reasons: dict[str, int] = field(default_factory=dict)
 
 
@@ -195,6 +199,7 @@ class MeasurementBuilder:
         samples: DepthSamples | None = None
         depth: float | None = None
         sigma: float | None = None
+        alt: tuple[float | None, float | None] = (None, None)
         reason: str | None = None
         if depth_m is None:
             reason = "no depth image"
@@ -210,19 +215,18 @@ class MeasurementBuilder:
                 min_samples=d.min_samples,
                 max_samples=d.max_samples,
             )
-            if samples.n_valid < d.min_valid:
+            reading = depth_reading(samples, d, self.depth_noise)
+            if reading is None:
                 reason = (
                     f"{samples.n_valid} valid depth samples of {samples.n_total} "
                     f"(fewer than min_valid {d.min_valid}; {samples.n_zero} zero, "
                     f"{samples.n_out_of_range} out of range, {samples.n_outside} outside)"
                 )
             else:
-                depth = samples.statistic(d.statistic, d.trim_fraction)
-                assert depth is not None
-                sigma = depth_sigma_from_samples(
-                    samples, depth, d.statistic, self.depth_noise, mixture=d.sigma == "mixture"
-                )
-        return PersonAnalysis(person, line, None, samples, depth, sigma, reason, mono, every)
+                depth, sigma = reading.depth_m, reading.sigma_m
+                alt = (reading.alt_m, reading.alt_sigma_m)
+                self.counters.two_surfaces += reading.alt_m is not None
+        return PersonAnalysis(person, line, None, samples, depth, sigma, reason, mono, every, *alt)
 
     def build(
         self,
@@ -293,6 +297,8 @@ class MeasurementBuilder:
             track_id=person.track_id,
             ego_velocity_mps=ego_velocity_mps,
             shoulder_width_px=a.line.shoulder_width_px,
+            depth_alt_m=a.depth_alt_m,
+            depth_alt_sigma_m=a.depth_alt_sigma_m,
         )
         return FrameReport(m, a)
 

@@ -16,9 +16,10 @@ ending there would be too short.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,21 +27,27 @@ from numpy.typing import NDArray
 from estimators.config import DepthNoiseConfig
 from estimators.noise import depth_sigma_m
 
+if TYPE_CHECKING:
+    from cbgraph.frontend.config import DepthSamplingConfig
+
 __all__ = [
     "L_HIP",
     "L_SHOULDER",
     "R_HIP",
     "R_SHOULDER",
     "SH_KEYPOINTS",
+    "DepthReading",
     "DepthSamples",
     "DepthStatistic",
     "OnPartial",
     "ShLine",
     "ShLineMissing",
+    "depth_reading",
     "depth_sigma_from_samples",
     "sample_count",
     "sample_depth_along_line",
     "sh_line_from_keypoints",
+    "split_surfaces",
 ]
 
 L_SHOULDER, R_SHOULDER, L_HIP, R_HIP = 5, 6, 11, 12
@@ -358,3 +365,81 @@ def depth_sigma_from_samples(
         dev = v - value_m
         variance += float(np.mean(np.where(np.abs(dev) > 3.0 * sensor, dev * dev, 0.0)))
     return float(math.sqrt(variance))
+
+
+def split_surfaces(
+    samples: DepthSamples, sensor_sigma_m: float, gap_sigma: float, min_share: float
+) -> tuple[DepthSamples, DepthSamples] | None:
+    """The samples split into two surfaces (larger part first), or None for one surface.
+
+    A line partly on something else (a reflection, the background through a gap, an arm)
+    reads two clusters of depth. They are split at the widest gap between consecutive
+    sorted samples when that gap exceeds `gap_sigma` sensor sigmas (`sensor_sigma_m`, the
+    per-frame sensor term at the line's depth) and each side holds at least `min_share` of
+    the samples. The larger part is first, so ties go to the nearer surface.
+    """
+    v = samples.values_m
+    n = v.size
+    if n < 4 or not 0.0 < min_share <= 0.5:
+        return None
+    order = np.sort(v)
+    lo = max(1, math.ceil(min_share * n))  # the first index of the upper part may be lo..n-lo
+    if lo > n - lo:
+        return None
+    gaps = np.diff(order)[lo - 1 : n - lo]  # gap before index lo..n-lo
+    i = int(np.argmax(gaps))
+    if gaps[i] <= gap_sigma * sensor_sigma_m:
+        return None
+    cut = order[lo - 1 + i]  # the largest value of the lower part
+    near, far = v[v <= cut], v[v > cut]
+    first, second = (near, far) if near.size >= far.size else (far, near)
+    return (
+        dataclasses.replace(samples, values_m=first),
+        dataclasses.replace(samples, values_m=second),
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class DepthReading:
+    """One frame's depth reading, metres: the configured statistic and its sigma (None:
+    the estimator's noise model decides), and with `second_surface` on and a line that
+    crosses two surfaces, the smaller surface's reading (`alt_m`, `alt_sigma_m`); the
+    estimator picks whichever its depth history vouches for (`estimators.base`)."""
+
+    depth_m: float
+    sigma_m: float | None
+    alt_m: float | None = None
+    alt_sigma_m: float | None = None
+
+
+def depth_reading(
+    samples: DepthSamples, config: DepthSamplingConfig, noise: DepthNoiseConfig
+) -> DepthReading | None:
+    """The depth reading of `samples` under the `frontend.depth` config (None with fewer
+    than `min_valid` valid samples). With `second_surface` and two surfaces found
+    (`split_surfaces`) the reading is the larger surface's statistic and sigma, the smaller
+    one's the alternative; otherwise the statistic over every sample."""
+    if samples.n_valid < config.min_valid:
+        return None
+    value = samples.statistic(config.statistic, config.trim_fraction)
+    if value is None:
+        return None
+    parts = None
+    if config.second_surface:
+        sensor = depth_sigma_m(noise, value, None)
+        parts = split_surfaces(samples, sensor, config.surface_gap_sigma, config.surface_min_share)
+
+    def sigma_of(part: DepthSamples, at_m: float) -> float | None:
+        if config.sigma == "none":
+            return None
+        return depth_sigma_from_samples(
+            part, at_m, config.statistic, noise, mixture=config.sigma == "mixture"
+        )
+
+    if parts is None:
+        return DepthReading(value, sigma_of(samples, value))
+    first, second = parts
+    v1 = first.statistic(config.statistic, config.trim_fraction)
+    v2 = second.statistic(config.statistic, config.trim_fraction)
+    assert v1 is not None and v2 is not None
+    return DepthReading(v1, sigma_of(first, v1), v2, sigma_of(second, v2))

@@ -28,7 +28,7 @@ from cbgraph.frontend.shline import (
     DepthSamples,
     ShLine,
     ShLineMissing,
-    depth_sigma_from_samples,
+    depth_reading,
     sample_depth_along_line,
     sh_line_from_keypoints,
 )
@@ -227,6 +227,9 @@ class SimRun:
         motion = motion_rng.random(n) < p_motion
         self.bleed = np.where(motion, motion_rng.uniform(dc.bleed_min, dc.bleed_max, n), 0.0)
         self.background_m = math.inf if trajectory.outdoor else dc.background_m
+        # Depth samples by (frame, line, sampling settings): front ends that differ only in
+        # what they make of the samples (statistic, sigma, surfaces) sample each frame once.
+        self._samples: dict[tuple[object, ...], DepthSamples] = {}
 
     # ---- ground truth ---------------------------------------------------------------
 
@@ -307,6 +310,23 @@ class SimRun:
         return out
 
     def _sample_window(self, k: int, line: ShLine, cfg: DepthSamplingConfig) -> DepthSamples:
+        key = (
+            k,
+            line.shoulder_xy_px,
+            line.hip_xy_px,
+            cfg.samples,
+            cfg.band_px,
+            cfg.min_m,
+            cfg.max_m,
+            cfg.min_samples,
+            cfg.max_samples,
+        )
+        cached = self._samples.get(key)
+        if cached is None:
+            cached = self._samples[key] = self._render_samples(k, line, cfg)
+        return cached
+
+    def _render_samples(self, k: int, line: ShLine, cfg: DepthSamplingConfig) -> DepthSamples:
         # The window is the bounding box of every sample point, clipped to the image. Points
         # left of (above) the image keep x < 0 since c0 = 0 then; points right of (below) it
         # land at >= the window's width, which then reaches the image edge. So the counts
@@ -367,21 +387,15 @@ def _measure(
         return Measurement(t_ns=t_ns, track_id=TRACK_ID, ego_velocity_mps=ego_velocity_mps)
     mono = build_model(frontend.monocular).estimate(line.sh_px, camera.fx_px)
     samples = sampler(line)
-    cfg = frontend.depth
-    depth_m: float | None = None
-    depth_sigma: float | None = None
-    if samples.n_valid >= cfg.min_valid:
-        depth_m = samples.statistic(cfg.statistic, cfg.trim_fraction)
-        if depth_m is not None and cfg.sigma != "none":
-            depth_sigma = depth_sigma_from_samples(
-                samples, depth_m, cfg.statistic, _SENSOR_NOISE, mixture=cfg.sigma == "mixture"
-            )
+    reading = depth_reading(samples, frontend.depth, _SENSOR_NOISE)
     return Measurement(
         t_ns=t_ns,
         keypoint_m=mono.distance_m,
         keypoint_sigma_m=mono.sigma_m if frontend.monocular.sigma == "model" else None,
-        depth_m=depth_m,
-        depth_sigma_m=depth_sigma,
+        depth_m=None if reading is None else reading.depth_m,
+        depth_sigma_m=None if reading is None else reading.sigma_m,
+        depth_alt_m=None if reading is None else reading.alt_m,
+        depth_alt_sigma_m=None if reading is None else reading.alt_sigma_m,
         sh_px=line.sh_px,
         depth_valid_count=samples.n_valid,
         keypoint_confidence=line.min_confidence,

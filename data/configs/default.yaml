@@ -127,6 +127,10 @@ frontend:
     max_m: 10.0
     statistic: median
     sigma: samples
+    # A line across two surfaces (a reflection on part of the torso, the background) reads
+    # the larger; the smaller travels along, and the estimator takes it when only it follows
+    # the depth's history (bench/results/held_out-development.md).
+    second_surface: true
   monocular:
     kind: pinhole
     sigma: model

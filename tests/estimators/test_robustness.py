@@ -177,6 +177,46 @@ def test_keypoint_check_hand_worked() -> None:
     assert stats.keypoint_rejected == 3
 
 
+def surfaces(k: int, depth_m: float, alt_m: float | None) -> Measurement:
+    return Measurement(t_ns=k * TENTH_S_NS, depth_m=depth_m, depth_alt_m=alt_m)
+
+
+def test_the_depth_history_chooses_between_two_surfaces() -> None:
+    stats = EstimatorStats()
+    guard = MeasurementGuard(guard_config(), stats)
+    # Agree with a kept reading when |d - d_j| <= 0.56921 + 3 m/s * age (see above).
+    for k in range(4):
+        assert guard.readings(surfaces(k, 5.0, None)).depth_m == 5.0
+    # Frame 4: a reflection on most of the line reads 8.0, the rest 5.05. 8.0 agrees with
+    # no kept reading (|8 - 5| = 3 > 0.869), 5.05 with all four: the second surface.
+    assert guard.readings(surfaces(4, 8.0, 5.05)) == Readings(None, None, 5.05, SIGMA_D)
+    assert stats.depth_second_surface == 1
+    # Frame 5: both agree with the history (|5.6 - 5.0| = 0.6 <= 0.569 + 0.3 * 2 for the
+    # older ones); the nearer to the newest kept reading (5.05, frame 4) in sigmas of the
+    # difference: |5.1 - 5.05| < |5.6 - 5.05|: 5.1.
+    assert guard.readings(surfaces(5, 5.6, 5.1)).depth_m == 5.1
+    assert stats.depth_second_surface == 2
+    # Frame 6: neither agrees (9.0 and 1.0 against 5.0-5.1); 9.0 is nearer the newest (5.1).
+    assert guard.readings(surfaces(6, 9.0, 1.0)).depth_m == 9.0
+    # Frame 7: the larger surface agrees and the smaller does not: it stays.
+    assert guard.readings(surfaces(7, 5.1, 7.0)).depth_m == 5.1
+    assert stats.depth_second_surface == 2
+    # An alternative that is no reading (NaN, 0, negative) is ignored and not counted.
+    for k, bad in enumerate((math.nan, 0.0, -5.0), start=8):
+        assert guard.readings(surfaces(k, 8.0, bad)).depth_m == 8.0
+    assert stats.depth_second_surface == 2 and stats.invalid_depths == 0
+
+
+def test_without_the_keypoint_check_the_larger_surface_is_read() -> None:
+    """No depth history, no choice: the paper's front end and filter read one surface."""
+    stats = EstimatorStats()
+    guard = MeasurementGuard(guard_config(enabled=False), stats)
+    for k in range(4):
+        guard.readings(surfaces(k, 5.0, None))
+    assert guard.readings(surfaces(4, 8.0, 5.05)).depth_m == 8.0
+    assert stats.depth_second_surface == 0
+
+
 def test_a_tilted_torso_drops_the_keypoint_whatever_the_depth() -> None:
     stats = EstimatorStats()
     config = guard_config()

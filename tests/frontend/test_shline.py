@@ -9,14 +9,18 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from cbgraph.frontend.config import DepthSamplingConfig
 from cbgraph.frontend.shline import (
+    DepthReading,
     DepthSamples,
     ShLine,
     ShLineMissing,
+    depth_reading,
     depth_sigma_from_samples,
     sample_count,
     sample_depth_along_line,
     sh_line_from_keypoints,
+    split_surfaces,
 )
 from estimators.config import DepthNoiseConfig
 
@@ -239,6 +243,81 @@ def test_mixture_sigma_counts_a_second_cluster() -> None:
     assert depth_sigma_from_samples(near, 2.0, "median", d435, mixture=True) == pytest.approx(
         depth_sigma_from_samples(near, 2.0, "median", d435)
     )
+
+
+def test_split_surfaces_hand_worked() -> None:
+    # 6 samples near 3.0 m and 4 on a reflection near 3.6 m: the widest gap, 3.02 -> 3.58,
+    # is 0.56 m > 4 x 0.1 m, and each side holds >= 20%: the larger part comes first.
+    s = samples_of([3.58, 3.0, 3.01, 3.6, 2.99, 3.02, 3.61, 3.0, 3.62, 2.98])
+    parts = split_surfaces(s, 0.1, gap_sigma=4.0, min_share=0.2)
+    assert parts is not None
+    first, second = parts
+    assert sorted(first.values_m) == [2.98, 2.99, 3.0, 3.0, 3.01, 3.02]
+    assert sorted(second.values_m) == [3.58, 3.6, 3.61, 3.62]
+    assert first.n_total == s.n_total  # the counts of the whole line stay
+    # A gap of 0.56 m is not wider than 4 x 0.15 m: one surface.
+    assert split_surfaces(s, 0.15, gap_sigma=4.0, min_share=0.2) is None
+    # The reflection on the larger part: it comes first.
+    t = samples_of([3.0] * 4 + [3.6] * 6)
+    parts = split_surfaces(t, 0.1, gap_sigma=4.0, min_share=0.2)
+    assert parts is not None and list(parts[0].values_m) == [3.6] * 6
+    # A gap that leaves fewer than min_share of the samples on one side is no surface: one
+    # far sample of ten (10% < 20%), the gap between the others is 0.
+    u = samples_of([3.0] * 9 + [5.0])
+    assert split_surfaces(u, 0.1, gap_sigma=4.0, min_share=0.2) is None
+    assert split_surfaces(u, 0.1, gap_sigma=4.0, min_share=0.1) is not None
+    # Equal parts: the nearer one first.
+    v = samples_of([3.0] * 5 + [4.0] * 5)
+    parts = split_surfaces(v, 0.1, gap_sigma=4.0, min_share=0.5)
+    assert parts is not None and list(parts[0].values_m) == [3.0] * 5
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    center=st.floats(0.5, 9.0),
+    n=st.integers(50, 350),
+    seed=st.integers(0, 10_000),
+)
+def test_one_gaussian_surface_is_never_split(center: float, n: int, seed: int) -> None:
+    """The samples of one surface with the sensor's noise (sigma at that depth) never
+    split at 4 sigmas: within the middle 60% of a Gaussian no gap comes near that."""
+    d435 = DepthNoiseConfig(kind="d435i")
+    sigma = center * center * 0.08 / (645 * 0.05) + 0.02
+    values = center + sigma * np.random.default_rng(seed).standard_normal(n)
+    assert split_surfaces(samples_of(list(values)), sigma, 4.0, 0.2) is None
+    reading = depth_reading(
+        samples_of(list(values)), DepthSamplingConfig(second_surface=True), d435
+    )
+    assert reading is not None and reading.alt_m is None
+
+
+def test_depth_reading_of_two_surfaces() -> None:
+    d435 = DepthNoiseConfig(kind="d435i")
+    # 6 samples at 2.0 m, 4 at 2.6 m (the d435i sensor sigma at 2 m is 0.0299 m).
+    s = samples_of([2.0] * 6 + [2.6] * 4)
+    off = depth_reading(s, DepthSamplingConfig(), d435)
+    # Without second_surface: the median of all, its sigma from every sample.
+    assert off == DepthReading(2.0, depth_sigma_from_samples(s, 2.0, "median", d435))
+    on = depth_reading(s, DepthSamplingConfig(second_surface=True), d435)
+    near, far = samples_of([2.0] * 6), samples_of([2.6] * 4)
+    assert on == DepthReading(
+        2.0,
+        depth_sigma_from_samples(near, 2.0, "median", d435),
+        2.6,
+        depth_sigma_from_samples(far, 2.6, "median", d435),
+    )
+    # Each part's sigma is its own: no spread, the sensor term at its depth.
+    assert on.sigma_m == pytest.approx(4 * 0.08 / (645 * 0.05) + 0.02)
+    # The reflection on most of the line: the median of all (2.6) is the reflection's and
+    # so is the reading; the person's surface is the alternative.
+    t = samples_of([2.0] * 4 + [2.6] * 6)
+    on = depth_reading(t, DepthSamplingConfig(second_surface=True), d435)
+    assert on is not None and (on.depth_m, on.alt_m) == (2.6, 2.0)
+    # sigma: none leaves both sigmas to the estimator; too few samples give no reading.
+    cfg = DepthSamplingConfig(second_surface=True, sigma="none")
+    assert depth_reading(t, cfg, d435) == DepthReading(2.6, None, 2.0, None)
+    few = DepthSamplingConfig(second_surface=True, min_valid=11)
+    assert depth_reading(t, few, d435) is None
 
 
 @settings(max_examples=60, deadline=None)

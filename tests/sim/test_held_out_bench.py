@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import sys
 from pathlib import Path
@@ -32,9 +33,11 @@ def verdicts(report: str) -> dict[str, tuple[str, str]]:
 
 
 def test_verdicts_on_hand_made_errors(bench: ModuleType) -> None:
-    # One run at 5 m (the 4-7 m band): keypoint error 0.20 m, depth 0.10 m, smoother 0.12 m
-    # with sigma 0.12 m (NEES 1, all within 2 sigma), EKFs 0.20 m; one negative distance in
-    # the paper EKF's row.
+    # One run at 5 m (the 4-7 m band): keypoint error 0.20 m, depth 0.10 m (median) and
+    # 0.09 m (mean), smoother 0.12 m with sigma 0.12 m (NEES 1, all within 2 sigma), EKFs
+    # 0.20 m, the paper EKF on default.yaml's stream 0.16 m; one negative distance in the
+    # paper EKF's row. The better single source is the lowest of the three, the paper
+    # baseline the lower of the two.
     n = 100
     truth = np.full(n, 5.0)
     nan = np.full(n, np.nan)
@@ -47,7 +50,9 @@ def test_verdicts_on_hand_made_errors(bench: ModuleType) -> None:
         ("discrete", "none", 1000): {
             bench.KEYPOINT: series(0.20),
             bench.DEPTH: series(0.10),
+            bench.DEPTH_MEAN: series(0.09),
             bench.PAPER_EKF: series(0.20, 0.04, negative=1),
+            bench.PAPER_EKF_OWN: series(0.16, 0.04),
             bench.EKF: series(0.20, 0.04),
             bench.SMOOTHER: series(0.12, 0.0144),
             bench.SMOOTHED: series(0.12, 0.0144),
@@ -55,8 +60,8 @@ def test_verdicts_on_hand_made_errors(bench: ModuleType) -> None:
     }
     text = bench.report(runs, {k: "draw" for k in runs}, ["discrete"], [1000], ["x"], 1.0)
     v = verdicts(text)
-    assert v["discrete: smoother <= better single source"] == ("12.00 vs 10.00", "**missed**")
-    assert v["discrete: smoother / paper EKF"] == ("0.60", "met")
+    assert v["discrete: smoother <= better single source"] == ("12.00 vs 9.00", "**missed**")
+    assert v["discrete: smoother / paper EKF"] == ("0.75", "met")
     assert v["discrete: smoother NEES"] == ("1.00", "met")
     assert v["discrete: smoother within 2 sigma"] == ("100.0%", "**missed**")  # above 98%
     assert v["discrete 4-7 m: smoother <= better single source"][1] == "**missed**"
@@ -66,20 +71,35 @@ def test_verdicts_on_hand_made_errors(bench: ModuleType) -> None:
     assert "2 of 7 targets met." in text
 
 
-def test_stream_frontend_puts_every_method_on_that_stream(bench: ModuleType) -> None:
-    """--stream-frontend: the stream from a config's front end (here default.yaml's median
-    depth) instead of the paper's (mean depth); the single sources change with it, and the
-    report says which front end it was."""
-    repo = Path(__file__).resolve().parents[2]
-    own = str(repo / "bench" / "configs" / "own_frontend.yaml")
-    job = ("lateral", "none", 0, 3.0, "default")
-    _, _, paper = bench.one_run((*job, None))
-    _, _, median = bench.one_run((*job, own))
-    d_paper = np.concatenate(paper[bench.DEPTH].est)
-    d_median = np.concatenate(median[bench.DEPTH].est)
-    assert d_paper.shape == d_median.shape
-    ok = np.isfinite(d_paper) & np.isfinite(d_median)
-    assert ok.sum() > 50 and not np.allclose(d_paper[ok], d_median[ok])
-    runs = {("lateral", "none", 0): median}
-    text = bench.report(runs, {k: "draw" for k in runs}, ["lateral"], [0], ["x"], 1.0, "default", own)
-    assert f"Every method runs on the same stream (the front end of {own})." in text
+def test_each_row_runs_on_the_stream_of_the_rule(bench: ModuleType) -> None:
+    """docs/paper-mapping.md's streams rule: the depth alone as the whole line's median and
+    as the paper's mean, the paper EKF on the paper's front end and on default.yaml's; the
+    report says so."""
+    _, _, rows = bench.one_run(("lateral", "none", 0, 3.0, "default"))
+    assert set(rows) == set(bench.METHODS)
+
+    def values(label: str) -> np.ndarray:
+        return np.concatenate(rows[label].est)
+
+    for a, b in ((bench.DEPTH, bench.DEPTH_MEAN), (bench.PAPER_EKF, bench.PAPER_EKF_OWN)):
+        ok = np.isfinite(values(a)) & np.isfinite(values(b))
+        assert ok.sum() > 50 and not np.allclose(values(a)[ok], values(b)[ok]), (a, b)
+    # The median row reads the whole line, not the larger of two surfaces (the stream the
+    # smoother gets with `second_surface`): the one-surface front end's depth, frame by frame.
+    from cbgraph.config import load_config
+    from cbgraph.paths import config_path
+    from cbgraph.sim import simulate
+    from cbgraph.sim.families import draw_world
+
+    cfg = load_config(config_path("default"))
+    assert cfg.frontend.depth.second_surface
+    sim_cfg, _ = draw_world(cfg.sim, "none", 0)
+    run = simulate("lateral", 0, sim_cfg, max_duration_s=3.0)
+    one = dataclasses.replace(cfg.frontend.depth, second_surface=False)
+    whole = [m.depth_m for m in run.measurements(dataclasses.replace(cfg.frontend, depth=one))]
+    expected = np.array([np.nan if d is None else d for d in whole])
+    np.testing.assert_array_equal(values(bench.DEPTH), expected)
+    runs = {("lateral", "none", 0): rows}
+    text = bench.report(runs, {k: "draw" for k in runs}, ["lateral"], [0], ["x"], 1.0)
+    assert "Each row runs on the stream the rule of docs/paper-mapping.md" in text
+    assert "the front end of default.yaml" in text

@@ -1,0 +1,8 @@
+# default.yaml with the person's scale estimated and taught by depth at every range
+# (docs/depth-bias.md, docs/scale-and-ego.md), for the development worlds:
+#   python bench/held_out.py --development --config bench/configs/scale_every_range.yaml
+extends: default
+estimator:
+  scale:
+    enabled: true
+    teach_max_depth_m: .inf
