@@ -5,3 +5,6 @@ extends: default
 frontend:
   depth:
     second_surface: false
+estimator:
+  smoother:
+    accel_sigma_mps2: 1.0    # as measured (bench/results/development/): default.yaml's then

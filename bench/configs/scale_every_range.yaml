@@ -6,3 +6,5 @@ estimator:
   scale:
     enabled: true
     teach_max_depth_m: .inf
+  smoother:
+    accel_sigma_mps2: 1.0    # as measured (bench/results/development/): default.yaml's then

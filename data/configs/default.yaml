@@ -60,7 +60,13 @@ estimator:
     lag_s: 1.0
     robust: huber
     robust_threshold: 1.345
-    accel_sigma_mps2: 1.0
+    # White-acceleration density (m/s^2 / sqrt(Hz)): a person who starts to run or stops
+    # reaches several m/s^2. 3.0 against 1.0 (bench/results/development/accel3/ against
+    # .../default/, follow tuning seeds 4-7): NEES 2.7 / 2.3 / 3.7 / 5.9 / 8.9 / 5.4 ->
+    # 1.8 / 1.4 / 2.5 / 3.6 / 4.2 / 3.5, the closed loop better in every scenario (walking
+    # 0.564 -> 0.511 m set-point RMSE, 2.99 -> 3.30 m minimum range; running 2.075 -> 1.867
+    # m), but postures' open-loop RMSE 47.0 -> 53.4 cm.
+    accel_sigma_mps2: 3.0
   # Beyond the paper (docs/scale-and-ego.md): the person's scale (true S-H length / assumed)
   # estimated online (EKF: needs ekf.variant keypoint_measurement), and the drone's own
   # velocity along the camera axis as a known input of the motion model.

@@ -158,10 +158,16 @@ def test_with_the_scale_the_smoothers_sigma_stays_bounded_past_the_teaching_rang
     from cbgraph.config import load_config
 
     config = load_config("default")
+    # The density the bound was measured with (default.yaml's is 3 m/s^2 now: its honest
+    # growth over 0.3 s without a reading, sqrt(q t^3 / 3), is 0.28 m): the regression is
+    # the scale's rows, not the motion model's.
+    smoother = replace(config.estimator.smoother, accel_sigma_mps2=1.0)
     config = replace(
         config,
         estimator=replace(
-            config.estimator, scale=replace(config.estimator.scale, enabled=True)
+            config.estimator,
+            scale=replace(config.estimator.scale, enabled=True),
+            smoother=smoother,
         ),
     )
     run = simulate_follow(
