@@ -244,7 +244,13 @@ class TargetLock:
         allowed = [p for p in people if not self._banned(p)]
         if not self.locked:
             if not allowed:
-                return TargetDecision(None, None, "none", note="no person in the frame")
+                note = (
+                    f"only rejected people in the frame ({len(people)}: track ids banned by "
+                    "the operator)"
+                    if people
+                    else "no person in the frame"
+                )
+                return TargetDecision(None, None, "none", note=note)
             if identity is not None:
                 match = self._nearest(people, identity, self.identity.threshold)
                 if match is None:

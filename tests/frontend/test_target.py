@@ -199,6 +199,12 @@ def test_banned_ids_are_never_selected_and_face_without_reference_takes_the_larg
     lock.banned_ids.add(5)
     d = lock.update(people, SHAPE, have_reference=False)
     assert d.track_id == 7
+    # Everyone present rejected: no target, and the note says why (not "no person").
+    lock.reset()
+    lock.banned_ids.add(7)
+    d = lock.update(people, SHAPE, have_reference=False)
+    assert (d.person, d.status) == (None, "none")
+    assert d.note == "only rejected people in the frame (2: track ids banned by the operator)"
 
 
 def test_face_selection_skips_a_banned_track_and_keeps_its_indices() -> None:
