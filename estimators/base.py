@@ -377,9 +377,11 @@ class MeasurementGuard:
         the depth history vouches for. A line that crossed two surfaces (`depth_alt_m`)
         reads the larger one, which is a reflection or the background when it covers most
         of the line; the other surface is taken when only it agrees with the recent
-        history (`DepthHistory.consistent`), counted in `stats.depth_second_surface`. The
-        chosen reading joins the history, so a reflection lasting several frames never
-        vouches for itself. Without `keypoint_check` there is no history and no choice."""
+        history (`DepthHistory.consistent`), or, when both or neither do, when it is nearer
+        the newest kept reading (`DepthHistory.closeness`); counted in
+        `stats.depth_second_surface`. The chosen reading joins the history, so a reflection
+        lasting several frames never vouches for itself. Without `keypoint_check` there is
+        no history and no choice."""
         history = self._depth_history
         alt_m = measurement.depth_alt_m
         if history is None or not usable(alt_m) or not _plausible_reading(alt_m):
