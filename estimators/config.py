@@ -248,6 +248,9 @@ class SmootherConfig:
     robust: robust loss on depth factors; `robust_threshold` in units of sigma.
     accel_sigma_mps2: white-acceleration density of the constant-velocity motion model;
         between-factors get covariance scaled by dt.
+    velocity_tau_s: > 0: the velocity reverts to 0 with this time constant (a person who
+        is not seen is likelier to have stopped than to keep running; the coast after a
+        gap then levels off); 0: constant velocity.
     """
 
     backend: Literal["incremental", "batch"] = "incremental"
@@ -255,6 +258,7 @@ class SmootherConfig:
     robust: Literal["huber", "cauchy", "tukey", "none"] = "huber"
     robust_threshold: float = bounded(1.345, gt=0, le=1e3)
     accel_sigma_mps2: float = bounded(1.0, gt=0, le=1e3)
+    velocity_tau_s: float = bounded(0.0, ge=0, le=3600)
     initial_rate_sigma_mps: float = bounded(1.0, gt=0, le=1e3)
     max_gap_s: float = bounded(2.0, gt=0, le=3600)
 

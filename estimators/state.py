@@ -130,16 +130,23 @@ class StateLayout:
         var_s: float = 0.0,
         reset_s: float | None = None,
         bias: tuple[float, float] = (1.0, 0.0),
+        velocity_tau_s: float = 0.0,
     ) -> tuple[FloatMatrix, FloatMatrix, FloatVector]:
         """The motion over `dt_s` seconds as lists (F, Q, u) (`Step.of` makes the arrays):
         constant velocity on [p, v] with the process noise `Q_pv` (2x2) and the camera's
         `travel_m` as a known input on p; the scale a random walk with variance `var_s`, or
         with `reset_s` (a new person) a fresh draw s_k ~ N(reset_s, var_s) that does not
         depend on s_{k-1}; the depth bias b_k = phi b_{k-1} + w, Var w = q with `bias` =
-        (phi, q) (`bias_step`)."""
+        (phi, q) (`bias_step`). With `velocity_tau_s` > 0 the velocity reverts to 0 with that
+        time constant (v_k = phi v_{k-1} + w, phi = exp(-dt / tau); p moves by its integral
+        tau (1 - phi) v_{k-1}); 0 keeps it constant."""
         n = self.dim
         F = [[1.0 if i == j else 0.0 for j in range(n)] for i in range(n)]
         F[P][V] = dt_s
+        if velocity_tau_s > 0.0:
+            phi = math.exp(-dt_s / velocity_tau_s)
+            F[V][V] = phi
+            F[P][V] = velocity_tau_s * (1.0 - phi)
         Q = [[0.0] * n for _ in range(n)]
         Q[0][0], Q[0][1] = float(Q_pv[0][0]), float(Q_pv[0][1])
         Q[1][0], Q[1][1] = float(Q_pv[1][0]), float(Q_pv[1][1])

@@ -5,3 +5,4 @@ extends: default
 estimator:
   smoother:
     accel_sigma_mps2: 1.0
+    velocity_tau_s: 0.0

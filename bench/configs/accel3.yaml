@@ -1,9 +1,11 @@
-# default.yaml as it is since 2026-12-18: the smoother's white-acceleration density at
-# 3 m/s^2 (a person who starts to run or stops reaches several m/s^2; 1.0 lagged a runner).
-# Named for the development run that chose it:
+# default.yaml with the smoother's white-acceleration density at 3 m/s^2 (a person who
+# starts to run or stops reaches several m/s^2; 1.0 lagged a runner) and a constant
+# velocity (default.yaml's velocity now reverts: velocity_tau1.yaml). The run that chose
+# the density:
 #   python bench/held_out.py --development --config bench/configs/accel3.yaml
 #   python bench/follow.py --first-seed 4 --config bench/configs/accel3.yaml
 extends: default
 estimator:
   smoother:
     accel_sigma_mps2: 3.0
+    velocity_tau_s: 0.0

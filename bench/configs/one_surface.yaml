@@ -7,4 +7,5 @@ frontend:
     second_surface: false
 estimator:
   smoother:
-    accel_sigma_mps2: 1.0    # as measured (bench/results/development/): default.yaml's then
+    accel_sigma_mps2: 1.0
+    velocity_tau_s: 0.0    # as measured (bench/results/development/): default.yaml's then

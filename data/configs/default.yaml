@@ -67,6 +67,13 @@ estimator:
     # 0.564 -> 0.511 m set-point RMSE, 2.99 -> 3.30 m minimum range; running 2.075 -> 1.867
     # m), but postures' open-loop RMSE 47.0 -> 53.4 cm.
     accel_sigma_mps2: 3.0
+    # The velocity reverts to 0 with this time constant (s): a person not seen is likelier
+    # to have stopped than to keep running, so a coast through a gap levels off (with 3 m/s^2
+    # and constant velocity, a lying person's gaps at range cost 94 cm against 16).
+    # bench/results/development/velocity_tau1/ against .../accel3/: smoother RMSE 14.99 /
+    # 12.10 / 11.94 / 42.43 / 56.67 / 53.44 -> 14.91 / 12.03 / 11.85 / 40.10 / 51.11 / 47.31
+    # cm, NEES about the same; follow tuning seeds running 1.867 -> 1.848 m.
+    velocity_tau_s: 1.0
   # Beyond the paper (docs/scale-and-ego.md): the person's scale (true S-H length / assumed)
   # estimated online (EKF: needs ekf.variant keypoint_measurement), and the drone's own
   # velocity along the camera axis as a known input of the motion model.

@@ -147,6 +147,7 @@ class FixedLagSmoother:
         # The shared state layout (estimators/state.py): [p, v], or [p, v, s] with the scale.
         self._layout = StateLayout.of(config)
         self._scaled = self._layout.scaled
+        self._velocity_tau_s = config.smoother.velocity_tau_s
         self._target = TargetWatch()
         self._reset_scale = False  # this frame starts a new target (`scale.reset`)
         self._keypoint_invalid = False  # this frame's keypoint was not usable (`_add_keypoint`)
@@ -177,8 +178,12 @@ class FixedLagSmoother:
     # --- what the contract tests (and a reader) need to rebuild the model -----------------
 
     def transition(self, dt_s: float) -> Matrix:
-        """F(dt) = [[1, dt], [0, 1]] for an interval of `dt_s` seconds."""
-        return np.array([[1.0, dt_s], [0.0, 1.0]])
+        """F(dt) of [p, v] for an interval of `dt_s` seconds: [[1, dt], [0, 1]], or with
+        `smoother.velocity_tau_s` = tau > 0 [[1, tau (1 - phi)], [0, phi]], phi = exp(-dt/tau)."""
+        F, _, _ = StateLayout().step_floats(
+            dt_s, np.zeros((2, 2)), velocity_tau_s=self._velocity_tau_s
+        )
+        return np.array(F)
 
     def process_noise(self, dt_s: float) -> Matrix:
         """Q (2x2; m^2, m^2/s, m^2/s^2) of the motion factor over `dt_s` seconds."""
@@ -406,14 +411,22 @@ class FixedLagSmoother:
             sigma_b = self.config.depth_noise.overshoot_sigma_per_m
             bias = bias_step(self.config.depth_bias, sigma_b, dt_s)
         if not self._scaled:
-            return Step.of(*self._layout.step_floats(dt_s, Q_pv, self._travel_m, bias=bias))
+            return Step.of(
+                *self._layout.step_floats(
+                    dt_s, Q_pv, self._travel_m, bias=bias, velocity_tau_s=self._velocity_tau_s
+                )
+            )
         cfg = self.config.scale
         var_s = scale_variance(dt_s, cfg.random_walk_sigma_per_sqrt_s)
         reset = None
         if self._reset_scale:
             var_s += cfg.initial_sigma * cfg.initial_sigma
             reset = cfg.initial
-        return Step.of(*self._layout.step_floats(dt_s, Q_pv, self._travel_m, var_s, reset, bias))
+        return Step.of(
+            *self._layout.step_floats(
+                dt_s, Q_pv, self._travel_m, var_s, reset, bias, self._velocity_tau_s
+            )
+        )
 
     def _step(
         self, t_ns: int, t_s: float, dt_s: float, r: Readings, x: Vector, P: Matrix

@@ -84,8 +84,20 @@ def reference_q(dt_s: float, q: float = 1.0) -> Array:
     return q * np.array([[dt_s**3 / 3, dt_s**2 / 2], [dt_s**2 / 2, dt_s]])
 
 
+def reference_f(dt_s: float, velocity_tau_s: float = 0.0) -> Array:
+    """Constant velocity, or (tau > 0) a velocity decaying as exp(-t / tau), p moving by its
+    integral tau (1 - exp(-dt / tau)) v."""
+    if velocity_tau_s <= 0:
+        return np.array([[1.0, dt_s], [0.0, 1.0]])
+    phi = math.exp(-dt_s / velocity_tau_s)
+    return np.array([[1.0, velocity_tau_s * (1.0 - phi)], [0.0, phi]])
+
+
 def kalman(
-    ms: list[Measurement], rate_sigma: float = 1.0, kp_sigma: float = 0.2
+    ms: list[Measurement],
+    rate_sigma: float = 1.0,
+    kp_sigma: float = 0.2,
+    velocity_tau_s: float = 0.0,
 ) -> tuple[list[Array], list[Array], list[Array], list[Array]]:
     """Filtered means/covariances and the one-step predictions (x_k|k-1, P_k|k-1).
 
@@ -109,7 +121,7 @@ def kalman(
             xp, Pp = x.copy(), P.copy()
         else:
             dt_s = (m.t_ns - ms[k - 1].t_ns) * 1e-9
-            F = np.array([[1.0, dt_s], [0.0, 1.0]])
+            F = reference_f(dt_s, velocity_tau_s)
             x = F @ x
             P = F @ P @ F.T + reference_q(dt_s)
             xp, Pp = x.copy(), P.copy()
@@ -164,10 +176,13 @@ def test_smoothed_estimate_equals_rts_over_the_readings_so_far(keypoints: bool) 
     assert smoother.stats.solver_recoveries == 0
 
 
-def test_online_estimate_equals_a_kalman_filter() -> None:
+@pytest.mark.parametrize("velocity_tau_s", [0.0, 1.0])
+def test_online_estimate_equals_a_kalman_filter(velocity_tau_s: float) -> None:
+    """Also with a reverting velocity (`smoother.velocity_tau_s`): the same Q, F with
+    phi = exp(-dt / tau)."""
     ms = stream(seed=5, n=200, keypoints=True)
-    smoother = make_smoother()
-    xs, Ps, _, _ = kalman(ms)
+    smoother = make_smoother(velocity_tau_s=velocity_tau_s)
+    xs, Ps, _, _ = kalman(ms, velocity_tau_s=velocity_tau_s)
     for m, x, P in zip(ms, xs, Ps, strict=True):
         est = smoother.update(m)
         assert est.distance_m == pytest.approx(x[0], abs=1e-6)

@@ -43,6 +43,32 @@ def test_step_by_hand() -> None:
     assert P[2, 2] == pytest.approx(0.01) and P[0, 2] == 0.0 and P[1, 2] == 0.0
 
 
+def test_a_reverting_velocity_by_hand() -> None:
+    """`velocity_tau_s`: v_k = phi v_{k-1}, phi = exp(-dt / tau), and p moves by the
+    integral of the decaying velocity, tau (1 - phi) v_{k-1}."""
+    Q_pv = np.array([[1.0, 2.0], [2.0, 5.0]])
+    step = Step.of(*StateLayout().step_floats(0.5, Q_pv, velocity_tau_s=1.0))
+    phi = np.exp(-0.5)  # 0.60653
+    np.testing.assert_allclose(step.F, [[1.0, 1.0 - phi], [0.0, phi]])
+    np.testing.assert_array_equal(step.Q, Q_pv)
+    x, P = predict(np.array([4.0, 2.0]), np.diag([0.1, 0.2]), step)
+    np.testing.assert_allclose(x, [4.0 + 2.0 * (1.0 - phi), 2.0 * phi])
+    # P^- = F P F^T + Q, by hand: 0.1 + 0.2 (1 - phi)^2 + 1, 0.2 (1 - phi) phi + 2,
+    # 0.2 phi^2 + 5.
+    a = 1.0 - phi
+    np.testing.assert_allclose(
+        P, [[1.1 + 0.2 * a * a, 2.0 + 0.2 * a * phi], [2.0 + 0.2 * a * phi, 5.0 + 0.2 * phi**2]]
+    )
+    # Coasting levels off: from 2 m/s the position moves at most tau * 2 = 2 m in all.
+    x = np.array([4.0, 2.0])
+    for _ in range(200):
+        x = step.F @ x
+    assert x[0] == pytest.approx(6.0, abs=1e-9) and abs(x[1]) < 1e-40
+    # tau 0 (the default) is the constant-velocity model.
+    plain = Step.of(*StateLayout().step_floats(0.5, Q_pv, velocity_tau_s=0.0))
+    np.testing.assert_array_equal(plain.F, [[1.0, 0.5], [0.0, 1.0]])
+
+
 def test_keypoint_row_is_the_derivative_of_p_over_s() -> None:
     layout = StateLayout(scaled=True)
     x = np.array([6.0, -0.4, 1.08])
