@@ -39,9 +39,9 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from cbgraph.camera import CameraIntrinsics  # noqa: E402
 from cbgraph.frontend.config import FrontendConfig  # noqa: E402
 from cbgraph.sample.scenes import (  # noqa: E402
+    CAMERA,
     FPS,
     SCENES,
     SceneScore,
@@ -51,7 +51,7 @@ from cbgraph.sample.scenes import (  # noqa: E402
     score,
 )
 
-K = CameraIntrinsics(640, 480, 500.0, 500.0, 320.0, 240.0)
+K = CAMERA
 FIVE_PEOPLE = REPO.parent / "shared" / "data" / "five_people" / "five_people_rgb.png"
 VARIANTS = ("full", "no_body", "no_others", "no_periodic", "face_only", "face_and_body")
 

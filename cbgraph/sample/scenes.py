@@ -29,10 +29,12 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from cbgraph.camera import CameraIntrinsics
 from cbgraph.frontend.measurement import PersonObservation
 from cbgraph.frontend.target import iou
 
 __all__ = [
+    "CAMERA",
     "FPS",
     "SCENES",
     "Scene",
@@ -49,6 +51,8 @@ __all__ = [
 
 FPS = 15.0
 WIDTH, HEIGHT = 640, 480
+# The colour camera the scenes are seen with (pixels): what a front end over them is built for.
+CAMERA = CameraIntrinsics(WIDTH, HEIGHT, 500.0, 500.0, WIDTH / 2, HEIGHT / 2)
 FLOOR_Y = 450
 VISIBLE_FRACTION = 0.6  # a target less visible than this is not expected to be found
 SCENES = (

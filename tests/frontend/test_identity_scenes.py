@@ -11,10 +11,10 @@ from dataclasses import replace
 
 import pytest
 
-from cbgraph.camera import CameraIntrinsics
 from cbgraph.frontend.config import FrontendConfig
 from cbgraph.frontend.runner import VisionFrontend
 from cbgraph.sample.scenes import (
+    CAMERA,
     FPS,
     SCENES,
     Scene,
@@ -27,7 +27,7 @@ from cbgraph.sample.scenes import (
 
 from .conftest import FIVE_PEOPLE
 
-K = CameraIntrinsics(640, 480, 500.0, 500.0, 320.0, 240.0)
+K = CAMERA
 
 
 @pytest.fixture(scope="module")

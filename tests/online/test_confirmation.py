@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 from rosbags.typesys import Stores, get_typestore
 
-from cbgraph.camera import CameraIntrinsics
 from cbgraph.clock import MonotonicClock
 from cbgraph.config import load_config
 from cbgraph.control import ControlConfig, FollowController
@@ -22,12 +21,12 @@ from cbgraph.online.confirm import ConsoleConfirmation
 from cbgraph.online.ros_convert import RosbagsMessages, apply_confirmation
 from cbgraph.pipeline.frontends import CameraFrontEnd, MeasurementFrontEnd
 from cbgraph.pipeline.loop import FrameLoop
-from cbgraph.sample.scenes import FPS, make_scene, scene_cast, scene_people
+from cbgraph.sample.scenes import CAMERA, FPS, make_scene, scene_cast, scene_people
 from cbgraph.sources.bag import Frame
 from cbgraph.sources.feed import LockstepFeed
 from estimators.registry import create
 
-K = CameraIntrinsics(640, 480, 500.0, 500.0, 320.0, 240.0)
+K = CAMERA
 ANSWER_AT = 5  # the operator answers while the loop handles this output
 
 
