@@ -13,6 +13,7 @@ from typing import Literal
 from estimators.bounds import bounded
 
 __all__ = [
+    "ConsiderConfig",
     "DepthBiasConfig",
     "DepthNoiseConfig",
     "EkfConfig",
@@ -341,11 +342,27 @@ class DepthBiasConfig:
 
 
 @dataclass(frozen=True)
+class ConsiderConfig:
+    """The errors every frame shares in the reported variance (`estimators.consider`).
+
+    enabled: the estimate's variance carries the keypoint's scale error (sigma
+        `scale.initial_sigma`, unless `scale.enabled` estimates it) and the depth's overshoot
+        (sigma `depth_noise.overshoot_sigma_per_m` per metre past its start, unless
+        `depth_bias.enabled` estimates it) as errors common to every frame of a track, not
+        new ones each frame. The estimate itself does not change. EKF: needs
+        `ekf.variant: keypoint_measurement`.
+    """
+
+    enabled: bool = False
+
+
+@dataclass(frozen=True)
 class EstimatorConfig:
     """The `estimator:` section. `kind` names an entry of `estimators.registry.REGISTRY`.
 
     scale: the self-calibrating person scale (off by default).
     depth_bias: the depth camera's overshoot as an estimated state (off by default).
+    consider: the errors every frame shares in the reported variance (off by default).
     use_ego_velocity: add the drone's own velocity along the camera axis
         (`Measurement.ego_velocity_mps`) to the motion model as a known input; the rate in
         the state is then the person's own (docs/scale-and-ego.md).
@@ -363,6 +380,7 @@ class EstimatorConfig:
     smoother: SmootherConfig = field(default_factory=SmootherConfig)
     scale: ScaleConfig = field(default_factory=ScaleConfig)
     depth_bias: DepthBiasConfig = field(default_factory=DepthBiasConfig)
+    consider: ConsiderConfig = field(default_factory=ConsiderConfig)
     use_ego_velocity: bool = False
     keypoint_check: KeypointCheckConfig = field(default_factory=KeypointCheckConfig)
     keypoint_derivative: KeypointDerivativeConfig = field(default_factory=KeypointDerivativeConfig)

@@ -47,6 +47,10 @@ Beyond the paper (docs/scale-and-ego.md):
 - `depth_bias.enabled` (`keypoint_measurement` only: the keypoint is what teaches it): the
   depth's overshoot per metre past its start, b, one more state (docs/depth-bias.md); the
   depth reading p + b (p - start)+ is linearised at the prediction.
+- `consider.enabled` (`keypoint_measurement` only; docs/variance.md): the reported variance
+  is that of `estimators.consider.ConsiderCovariance`, which follows the filter's own gains
+  with the keypoint's scale and the depth's overshoot as errors every frame shares; the
+  estimate, the gate and P are unchanged.
 
 With either, the filter runs on the state layout it shares with the smoother
 (`estimators.state`: the components, the motion step, the readings' rows and the Kalman
@@ -72,6 +76,7 @@ from estimators.base import (
     dropped_estimate,
 )
 from estimators.config import EkfVariant, EstimatorConfig
+from estimators.consider import ConsiderCovariance, ConsiderRow, considered_sigmas
 from estimators.gates import Gate, JumpWatch, make_gate
 from estimators.records import Estimate, Measurement
 from estimators.scale import EgoInput, TargetWatch, readings_config, teaches_scale
@@ -138,6 +143,11 @@ class PaperEkf:
                 "depth_bias.enabled needs ekf.variant keypoint_measurement (the keypoint is "
                 f"what teaches the bias), got {self._variant!r}"
             )
+        if config.consider.enabled and self._variant != "keypoint_measurement":
+            raise ValueError(
+                "consider.enabled needs ekf.variant keypoint_measurement (the analysis follows "
+                f"a filter whose readings are corrections), got {self._variant!r}"
+            )
         self._ego = EgoInput(self.stats) if config.use_ego_velocity else None
         self._target = TargetWatch()
         # The shared state layout (estimators/state.py): with `scale.enabled` or
@@ -145,6 +155,8 @@ class PaperEkf:
         # the paper's [p, v] filter on scalars (`_State`).
         self._layout = StateLayout.of(config)
         self._joint_filter = self._layout.dim > 2
+        # The reported variance with the errors every frame shares (`consider.enabled`).
+        self._consider = ConsiderCovariance(self._layout.dim, considered_sigmas(config))
         self._joint: tuple[FloatVector, FloatMatrix] | None = None  # lists: see predict_floats
         self._state: _State | None = None
         self._previous_keypoint_m: float | None = None
@@ -272,6 +284,8 @@ class PaperEkf:
             estimate = dataclasses.replace(
                 estimate, rate_mps=estimate.rate_mps + self._ego.current_mps
             )
+        if estimate.initialized and self._consider.active:
+            estimate = dataclasses.replace(estimate, variance_m2=self._consider.variance_m2)
         if estimate.initialized and not credible(estimate):
             self.stats.incredible_states += 1
             self._forget()
@@ -291,21 +305,29 @@ class PaperEkf:
     def _initialise(self, t_ns: int, r: Readings) -> Estimate:
         cfg = self.config.ekf
         P0_pp, P0_vv = cfg.initial_variance_m2, cfg.initial_rate_variance_m2ps2
+        consider = self._consider
         if r.depth_m is not None and r.depth_sigma_m is not None:
             s = _State(r.depth_m, 0.0, P0_pp, 0.0, P0_vv)
+            if consider.active:
+                consider.start(_matrix(s), consider.depth_sensitivity(self.config, r.depth_m))
             # Seed the gate's history (the paper gate needs the previous reading); with the
             # state set from this reading the innovation is 0, so every gate accepts it.
             self._gate.accept(t_ns, r.depth_m, 0.0, P0_pp + _square(r.depth_sigma_m))
             depth_used, keypoint_used = True, False
             if self._variant == "keypoint_measurement" and r.keypoint_m is not None:
                 assert r.keypoint_sigma_m is not None
-                corrected = _correct(s, r.keypoint_m, _square(r.keypoint_sigma_m))
+                R = _square(r.keypoint_sigma_m)
+                corrected = _correct(s, r.keypoint_m, R)
                 if corrected is None:
                     self.stats.invalid_keypoints += 1
                 else:
+                    if consider.active:
+                        consider.apply(_matrix(s), [consider.keypoint_row(UNIT_P, R, r.keypoint_m)])
                     s, keypoint_used = corrected, True
         elif r.keypoint_m is not None and r.keypoint_sigma_m is not None:
             s = _State(r.keypoint_m, 0.0, P0_pp, 0.0, P0_vv)
+            if consider.active:
+                consider.start(_matrix(s), consider.keypoint_sensitivity(r.keypoint_m))
             depth_used, keypoint_used = False, True
         else:
             return Estimate.uninitialized(t_ns)
@@ -316,6 +338,10 @@ class PaperEkf:
 
     def _step(self, t_ns: int, dt_s: float, r: Readings, s: _State, travel_m: float) -> Estimate:
         s, keypoint_used = self._predict(dt_s, r, s, travel_m)
+        consider = self._consider
+        if consider.active:  # keypoint_measurement: the constant-velocity prediction
+            q_p, q_v = self._q(dt_s)
+            consider.predict([[1.0, dt_s], [0.0, 1.0]], [[q_p, 0.0], [0.0, q_v]])
 
         depth_used = depth_gated = False
         if r.depth_m is not None and r.depth_sigma_m is not None:
@@ -327,6 +353,11 @@ class PaperEkf:
                 if corrected is None:
                     self.stats.invalid_depths += 1
                 else:
+                    if consider.active:
+                        row = consider.depth_row(
+                            self.config, UNIT_P, R, r.depth_m, r.depth_sigma_m, s.p
+                        )
+                        consider.apply(_matrix(s), [row])
                     s, depth_used = corrected, True
             else:
                 depth_gated = True
@@ -347,10 +378,13 @@ class PaperEkf:
             self._variant == "keypoint_measurement" or keypoint_instead
         ) and r.keypoint_m is not None:
             assert r.keypoint_sigma_m is not None
-            corrected = _correct(s, r.keypoint_m, _square(r.keypoint_sigma_m))
+            R = _square(r.keypoint_sigma_m)
+            corrected = _correct(s, r.keypoint_m, R)
             if corrected is None:
                 self.stats.invalid_keypoints += 1
             else:
+                if consider.active:
+                    consider.apply(_matrix(s), [consider.keypoint_row(UNIT_P, R, r.keypoint_m)])
                 s, keypoint_used = corrected, True
 
         self.stats.depth_used += depth_used
@@ -422,6 +456,12 @@ class PaperEkf:
             return None
         return out
 
+    def _consider_joint(self, P: FloatMatrix, row: ConsiderRow, teach: bool) -> None:
+        """The consider analysis of one reading applied by `_correct_joint` (the same frozen
+        scale) to the covariance `P` before it."""
+        frozen = self._layout.s if self._layout.scaled and not teach else None
+        self._consider.apply(P, [row], frozen)
+
     def _update_joint(
         self, t_ns: int, dt_s: float | None, r: Readings, travel_m: float
     ) -> Estimate:
@@ -437,6 +477,9 @@ class PaperEkf:
             if r.depth_m is not None and r.depth_sigma_m is not None:
                 x0, P0 = layout.prior(r.depth_m, P0_pp, P0_vv, prior_s, var_b=var_b)
                 x, P = x0.tolist(), P0.tolist()
+                if self._consider.active:
+                    m0 = self._consider.depth_sensitivity(self.config, r.depth_m)
+                    self._consider.start(P0, m0)
                 self._gate.accept(t_ns, r.depth_m, 0.0, P0_pp + _square(r.depth_sigma_m))
                 depth_used = True
                 teach = layout.scaled and teaches_scale(scale_cfg, r.depth_m, r.teaches)
@@ -454,6 +497,8 @@ class PaperEkf:
                     var_b=var_b,
                 )
                 x, P = x0.tolist(), P0.tolist()
+                if self._consider.active:
+                    self._consider.start(P0, self._consider.keypoint_sensitivity(kp))
                 self.stats.keypoint_used += 1
                 self._joint = x, P
                 return _estimate(t_ns, x, P, False, True, False)
@@ -471,6 +516,8 @@ class PaperEkf:
             Q_pv = [[q_p, 0.0], [0.0, q_v]]
             F, Q, u = layout.step_floats(dt_s, Q_pv, travel_m, rw * rw * dt_s, bias=bias)
             x, P = predict_floats(x_prev, P_prev, F, Q, u)
+            if self._consider.active:
+                self._consider.predict(F, Q)
             if r.depth_m is not None and r.depth_sigma_m is not None:
                 R = _square(r.depth_sigma_m)
                 # h(x) = p (+ b (p - start)+) linearised at the prediction.
@@ -484,6 +531,11 @@ class PaperEkf:
                         self.stats.invalid_depths += 1
                         teach = False
                     else:
+                        if self._consider.active:
+                            row = self._consider.depth_row(
+                                self.config, h_depth, R, r.depth_m, r.depth_sigma_m, x[0]
+                            )
+                            self._consider_joint(P, row, teach)
                         (x, P), depth_used = corrected, True
                 else:
                     depth_gated = True
@@ -498,10 +550,13 @@ class PaperEkf:
             # h(x) = p / s linearised at the current x (after the depth correction).
             h, predicted_kp = layout.keypoint_row(x)
             y = r.keypoint_m - predicted_kp
-            corrected = self._correct_joint(x, P, h, y, _square(r.keypoint_sigma_m), teach)
+            R = _square(r.keypoint_sigma_m)
+            corrected = self._correct_joint(x, P, h, y, R, teach)
             if corrected is None:
                 self.stats.invalid_keypoints += 1
             else:
+                if self._consider.active:
+                    self._consider_joint(P, self._consider.keypoint_row(h, R, r.keypoint_m), teach)
                 (x, P), keypoint_used = corrected, True
         self.stats.depth_used += depth_used
         self.stats.keypoint_used += keypoint_used
@@ -558,6 +613,14 @@ def _correct(s: _State, z_m: float, R_m2: float) -> _State | None:
     if not (all(math.isfinite(value) for value in out) and Ppp > 0.0):
         return None
     return out
+
+
+UNIT_P = [1.0, 0.0]  # H of a reading of the distance, [p, v] filter
+
+
+def _matrix(s: _State) -> FloatMatrix:
+    """P of the [p, v] filter as nested lists."""
+    return [[s.Ppp, s.Ppv], [s.Ppv, s.Pvv]]
 
 
 def _square(sigma_m: float) -> float:

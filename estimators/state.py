@@ -40,6 +40,7 @@ __all__ = [
     "bias_step",
     "correct",
     "correct_floats",
+    "gain_floats",
     "innovation_variance",
     "predict",
     "predict_floats",
@@ -285,6 +286,21 @@ def innovation_variance(h: FloatVector, P_: FloatMatrix, R: float) -> float:
     return sum([h[i] * P_[i][j] * h[j] for i in nz for j in nz]) + R
 
 
+def gain_floats(
+    P_: FloatMatrix, h: FloatVector, R: float, frozen: int | None = None
+) -> tuple[list[int], FloatVector, float, FloatVector]:
+    """The Kalman gain of one reading of row `h` and variance `R` on covariance `P_`, as
+    (the indices where h is not 0, g = P h, S = h^T g + R, K = g / S with K[frozen] = 0)."""
+    n = len(P_)
+    nz = [k for k in range(n) if h[k] != 0.0]
+    g = [sum([P_[i][k] * h[k] for k in nz]) for i in range(n)]
+    S = sum([h[k] * g[k] for k in nz]) + R
+    K = [gi / S for gi in g]
+    if frozen is not None:
+        K[frozen] = 0.0
+    return nz, g, S, K
+
+
 def correct_floats(
     x: FloatVector, P_: FloatMatrix, h: FloatVector, y: float, R: float, frozen: int | None = None
 ) -> tuple[FloatVector, FloatMatrix] | None:
@@ -301,12 +317,7 @@ def correct_floats(
     if not math.isfinite(R):
         return None
     n = len(x)
-    nz = [k for k in range(n) if h[k] != 0.0]
-    g = [sum([P_[i][k] * h[k] for k in nz]) for i in range(n)]
-    S = sum([h[k] * g[k] for k in nz]) + R
-    K = [gi / S for gi in g]
-    if frozen is not None:
-        K[frozen] = 0.0
+    _, g, S, K = gain_floats(P_, h, R, frozen)
     P_new = [[0.0] * n for _ in range(n)]
     total = 0.0
     for i in range(n):

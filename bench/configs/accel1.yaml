@@ -3,6 +3,8 @@
 #   python bench/held_out.py --development --config bench/configs/accel1.yaml
 extends: default
 estimator:
+  consider:
+    enabled: false       # as measured (bench/results/development/): before the consider analysis
   smoother:
     accel_sigma_mps2: 1.0
     velocity_tau_s: 0.0

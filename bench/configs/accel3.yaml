@@ -6,6 +6,8 @@
 #   python bench/follow.py --first-seed 4 --config bench/configs/accel3.yaml
 extends: default
 estimator:
+  consider:
+    enabled: false       # as measured (bench/results/development/): before the consider analysis
   smoother:
     accel_sigma_mps2: 3.0
     velocity_tau_s: 0.0

@@ -6,6 +6,8 @@ frontend:
   depth:
     second_surface: false
 estimator:
+  consider:
+    enabled: false       # as measured (bench/results/development/): before the consider analysis
   smoother:
     accel_sigma_mps2: 1.0
     velocity_tau_s: 0.0    # as measured (bench/results/development/): default.yaml's then

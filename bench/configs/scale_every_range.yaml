@@ -3,6 +3,8 @@
 #   python bench/held_out.py --development --config bench/configs/scale_every_range.yaml
 extends: default
 estimator:
+  consider:
+    enabled: false       # as measured (bench/results/development/): before the consider analysis
   scale:
     enabled: true
     teach_max_depth_m: .inf

@@ -4,6 +4,8 @@
 #   python bench/follow.py --first-seed 4 --config bench/configs/scale_every_range_accel3.yaml
 extends: default
 estimator:
+  consider:
+    enabled: false       # as measured (bench/results/development/): before the consider analysis
   scale:
     enabled: true
     teach_max_depth_m: .inf

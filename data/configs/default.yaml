@@ -78,6 +78,16 @@ estimator:
   # estimated online (EKF: needs ekf.variant keypoint_measurement), and the drone's own
   # velocity along the camera axis as a known input of the motion model.
   use_ego_velocity: false
+  # Beyond the paper (docs/variance.md): the reported variance carries the two errors every
+  # frame of a track shares, the keypoint's scale (sigma scale.initial_sigma) and the depth's
+  # overshoot (sigma depth_noise.overshoot_sigma_per_m per metre past its start), which the
+  # filters otherwise average away as if they were new each frame. The estimate does not
+  # change. bench/results/development/consider/ against .../velocity_tau1/: smoother NEES
+  # 1.81 / 1.40 / 2.52 / 3.67 / 4.34 / 3.67 -> 0.83 / 0.70 / 1.49 / 0.91 / 1.03 / 1.25,
+  # within 2 sigma 76-92% -> 94-98%; follow tuning seeds unchanged (walking 0.512 m / 3.28 m,
+  # postures 0.401 m / 2.95 m) or better (running 1.848 -> 1.801 m).
+  consider:
+    enabled: true
   depth_bias:
     # The depth camera's overshoot per metre past depth_noise.overshoot_start_m as a state
     # b (a reading is p + b (p - start)+, prior N(0, overshoot_sigma_per_m^2)), taught by

@@ -16,6 +16,8 @@ estimator:
     enabled: false       # beyond the paper: off, as published
   depth_bias:
     enabled: false       # beyond the paper (the overshoot as an estimated state): off
+  consider:
+    enabled: false       # beyond the paper (the errors every frame shares in the variance): off
   keypoint_derivative:   # Algorithm 1's S-H derivative filter (off: the baseline rule chose without it; its effect: bench/results/sh-filter/)
     enabled: false
     max_rate_mps: 3.0

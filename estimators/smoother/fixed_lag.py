@@ -40,6 +40,14 @@ row); the depth reading p + b (p - start)+ is linearised once, at the prediction
 linear row with the robust weight there (`factors.depth_row_factor`); the gate's prediction
 is h(x^-) with S = H P^- H^T + R. Within the start the row has no b column.
 
+Variance (`consider.enabled`, docs/variance.md): the online estimate is the Kalman filter
+with this frame's rows, so `ConsiderCovariance` follows it row by row (from P^- and each
+row's (h, R), a window's first frame from a diffuse prior on p) and the reported variance
+carries the keypoint's scale and the depth's overshoot as errors every frame shares; the
+smoothed estimate gets its frame's shared part and its white part scaled as the filter's
+(`Frame.consider`). The state, the gate and the
+window keep GTSAM's covariance.
+
 Gate: before adding a depth factor, the prediction F x_{k-1}, F P F^T + Q from the last
 online estimate (its joint marginal) gives y = z - p^- and S = P^-_pp + R for `make_gate`;
 the same-frame keypoint is not part of the prediction (as in the EKF).
@@ -81,6 +89,7 @@ from estimators.base import (
     dropped_estimate,
 )
 from estimators.config import EstimatorConfig
+from estimators.consider import DIFFUSE_M2, ConsiderCovariance, ConsiderRow, considered_sigmas
 from estimators.gates import Gate, JumpWatch, make_gate
 from estimators.records import Estimate, Measurement, SmoothedEstimate
 from estimators.scale import EgoInput, TargetWatch, readings_config, teaches_scale
@@ -166,6 +175,9 @@ class FixedLagSmoother:
         self._solver: gtsam.FixedLagSmoother | None = None
         self._window = Window(self.stats)
         self._covariances = WindowCovariances(self._layout.unit_p)
+        # The reported variance with the errors every frame shares (`consider.enabled`).
+        self._consider = ConsiderCovariance(self._layout.dim, considered_sigmas(config))
+        self._consider_rows: list[ConsiderRow] = []  # this frame's readings, as applied
         self._key = -1
         self._t0_ns: int | None = None
         self._x: Vector | None = None
@@ -359,14 +371,19 @@ class FixedLagSmoother:
             precisions[layout.b], variances[layout.b] = 1.0 / var_b0, var_b0
         x0 = mean.copy()
         x0[0] = p0
+        prior = np.diag(variances)  # the graph's prior, none on p: its readings set it
+        prior[0, 0] = DIFFUSE_M2
         variances[0] = var_p0
         P0 = np.diag(variances)
+        self._consider_rows = []
         key = self._next_key()
         graph = gtsam.NonlinearFactorGraph()
         graph.add(
             gtsam.PriorFactorVector(key, mean, gtsam.noiseModel.Diagonal.Precisions(precisions))
         )
         depth_var = self._add_depth(graph, key, r, x0)
+        if depth_var is not None:
+            self._consider_depth(self._layout.depth_row(x0)[0], depth_var, r, p0)
         # x0 already holds the depth reading, so the keypoint is linearised there.
         teach = self._scaled and depth and teaches_scale(self.config.scale, r.depth_m, r.teaches)
         self._keypoint_invalid = False
@@ -384,6 +401,12 @@ class FixedLagSmoother:
             self._drop_window()
             x, P, smoothed = x0, P0, None
             keypoint_used = keypoint_used and not depth
+            if depth:  # the state is the depth reading
+                self._consider_rows = self._consider_rows[:1]
+        if self._consider.active:
+            self._consider.start(prior)
+            self._consider.apply(prior, self._consider_rows)
+            self._note_consider(float(P[0, 0]))
         self._x, self._P, self._t_s, self._t_ns = x, P, t_s, t_ns
         self._last_reading_t_ns = t_ns
         self.stats.depth_used += depth_used
@@ -463,6 +486,8 @@ class FixedLagSmoother:
             self._reseed(x, RECOVERY_INFLATION * P)
             result = self._try_frame(t_ns, t_s, dt_s, step, r, x_pred, P_pred, accept_depth)
         self.stats.invalid_keypoints += self._keypoint_invalid
+        if self._consider.active:
+            self._consider.predict(step.F, step.Q)
         if result is None:
             # The rebuilt window failed too: skip this frame's readings, keep the prediction,
             # and rebuild the window from it on the next frame.
@@ -470,6 +495,9 @@ class FixedLagSmoother:
             x_new, P_new, smoothed, depth_used, keypoint_used = x_pred, P_pred, None, False, False
         else:
             x_new, P_new, smoothed, depth_used, keypoint_used = result
+            if self._consider.active:
+                self._consider.apply(P_pred, self._consider_rows)
+                self._note_consider(float(P_new[0, 0]))
         self._x, self._P, self._t_s, self._t_ns = x_new, P_new, t_s, t_ns
         if depth_used or keypoint_used:
             self._last_reading_t_ns = t_ns
@@ -501,11 +529,13 @@ class FixedLagSmoother:
         for factor in self._motion_factors(key_prev, key, dt_s, step):
             graph.add(factor)
         rows: list[Row] = []
+        self._consider_rows = []
         x_lin, P_lin, teach = x_pred, P_pred, False
         depth_var = self._add_depth(graph, key, r, x_pred) if use_depth else None
         if depth_var is not None:
             h_depth, predicted_depth = self._layout.depth_row(x_pred)
             rows.append((h_depth, depth_var))
+            self._consider_depth(h_depth, depth_var, r, float(x_pred[0]))
             if self._scaled and math.isfinite(depth_var):
                 assert r.depth_m is not None
                 teach = teaches_scale(self.config.scale, r.depth_m, r.teaches)
@@ -527,7 +557,10 @@ class FixedLagSmoother:
         """The track is lost: closed-form prediction, no window."""
         assert self._x is not None and self._P is not None
         self._drop_window()
-        self._x, self._P = predict(self._x, self._P, self._motion(dt_s))
+        step = self._motion(dt_s)
+        self._x, self._P = predict(self._x, self._P, step)
+        if self._consider.active:
+            self._consider.predict(step.F, step.Q)
         self._t_s, self._t_ns = t_s, t_ns
         return self._estimate(t_ns, False, False, False, None)
 
@@ -628,6 +661,7 @@ class FixedLagSmoother:
                 self._keypoint_invalid = True
                 return None
             graph.add(factor)
+            self._consider_keypoint(row, kp)
             return row
         mean = s * kp
         variance = (s * sigma) ** 2 + kp * kp * var_s
@@ -635,7 +669,29 @@ class FixedLagSmoother:
             self._keypoint_invalid = True
             return None
         graph.add(on_p_prior(key, layout.on_p(mean), 1.0 / variance))
+        self._consider_keypoint((layout.unit_p, variance), kp)
         return layout.unit_p, variance
+
+    def _consider_depth(self, h: Vector, variance: float, r: Readings, p_m: float) -> None:
+        """Keep this frame's depth reading, applied as (`h`, `variance`) at distance `p_m`,
+        for the consider analysis."""
+        if self._consider.active:
+            assert r.depth_m is not None and r.depth_sigma_m is not None
+            row = self._consider.depth_row(
+                self.config, h, variance, r.depth_m, r.depth_sigma_m, p_m
+            )
+            self._consider_rows.append(row)
+
+    def _note_consider(self, filter_variance_m2: float) -> None:
+        """Keep the newest frame's split of its considered variance (`Frame.consider`)."""
+        shared = self._consider.shared_m2
+        white = max(self._consider.variance_m2 - shared, 0.0)
+        self._window.note_consider(white / filter_variance_m2, shared)
+
+    def _consider_keypoint(self, row: Row, keypoint_m: float) -> None:
+        """Keep this frame's keypoint reading, applied as `row`, for the consider analysis."""
+        if self._consider.active:
+            self._consider_rows.append(self._consider.keypoint_row(row[0], row[1], keypoint_m))
 
     # --- the solver -------------------------------------------------------------------------
 
@@ -696,7 +752,7 @@ class FixedLagSmoother:
                 t_ns=oldest.t_ns,
                 distance_m=float(xs[0]),
                 rate_mps=float(xs[1]) + oldest.ego_mps,
-                variance_m2=float(Ps[0, 0]),
+                variance_m2=float(Ps[0, 0]) * oldest.consider[0] + oldest.consider[1],
             )
             window.reported_t_ns = oldest.t_ns
         return x, P, smoothed
@@ -722,11 +778,12 @@ class FixedLagSmoother:
         smoothed: SmoothedEstimate | None,
     ) -> Estimate:
         assert self._x is not None and self._P is not None
+        consider = self._consider
         return Estimate(
             t_ns=t_ns,
             distance_m=float(self._x[0]),
             rate_mps=float(self._x[1]),
-            variance_m2=float(self._P[0, 0]),
+            variance_m2=consider.variance_m2 if consider.active else float(self._P[0, 0]),
             depth_used=depth_used,
             keypoint_used=keypoint_used,
             depth_gated=depth_gated,

@@ -28,6 +28,11 @@ class Frame(NamedTuple):
     t_s: float
     t_ns: int
     ego_mps: float = 0.0  # the frame's ego velocity (`use_ego_velocity`), m/s
+    # The frame's online variance with `consider` as (white, shared): its white part over
+    # the filter's own variance, and the shared errors' part (m^2). The frame's smoothed
+    # variance is the smoother's times the first plus the second: smoothing averages the
+    # white part further, not the errors every frame shares.
+    consider: tuple[float, float] = (1.0, 0.0)
 
 
 class Window:
@@ -58,6 +63,11 @@ class Window:
             self._dropped_unreported.discard(frame.t_ns)
             self.stats.smoothed_skipped -= 1
         self.frames.append(frame)
+
+    def note_consider(self, white_ratio: float, shared_m2: float) -> None:
+        """The newest frame's `Frame.consider` (nothing without a frame)."""
+        if self.frames:
+            self.frames[-1] = self.frames[-1]._replace(consider=(white_ratio, shared_m2))
 
     def settle(self) -> None:
         """A frame solved in this window: frames dropped with an earlier one cannot come

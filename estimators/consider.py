@@ -1,0 +1,287 @@
+"""The reported variance with the errors every frame shares (Schmidt consider analysis).
+
+Both estimators weight their readings as if each frame's error were new. Two errors are not:
+
+- the keypoint's scale: kp = p L_assumed / L_true, so a person 8% taller than assumed reads
+  8% short on every frame (`c[0]` = delta, the relative error of the assumed S-H length,
+  sigma = `scale.initial_sigma`, 0.1: ANSUR II men and women differ by 10%, people within
+  each by 6%; a keypoint row's sensitivity is -kp);
+- the depth camera's overshoot past `depth_noise.overshoot_start_m` (`c[1]` = b, m per
+  metre past the start, sigma = `depth_noise.overshoot_sigma_per_m`; a depth row's
+  sensitivity is (p - start)+).
+
+Thirty frames a second average a white error away, not these, so the filter's own P
+promises far less than it delivers at range (NEES 5-10 past 4 m, bench/results/held_out.md).
+`ConsiderCovariance` carries the true covariance of the estimate's error x^ - x under that
+model, for the gains the estimator actually uses (computed here from the estimator's own
+P^- and R, frozen components included): with A = I - K h^T and a reading z = h^T x + m^T c
++ v, Var v = R_w (the reading's white part),
+
+    prediction   P_ee <- F P_ee F^T + Q,   P_ec <- F P_ec
+    reading      P_ee <- A P_ee A^T + A P_ec m K^T + K m^T P_ce A^T + K (m^T P_cc m + R_w) K^T
+                 P_ec <- A P_ec + K m^T P_cc
+
+(c is constant over a track: the person and the camera do not change). The estimate itself
+is unchanged: this is what the estimator reports as `variance_m2`; its gates keep its own P.
+A component the state estimates (`scale.enabled`, `depth_bias.enabled`) is not considered:
+the state carries it. Tests: `tests/estimators/test_consider.py` (against a Monte Carlo of
+the filter and the augmented-state algebra).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from estimators.config import EstimatorConfig
+from estimators.state import FloatMatrix, FloatVector, Matrix, Vector, gain_floats
+
+__all__ = [
+    "DELTA",
+    "DIFFUSE_M2",
+    "OVERSHOOT",
+    "ConsiderCovariance",
+    "ConsiderRow",
+    "considered_sigmas",
+]
+
+DELTA, OVERSHOOT = 0, 1  # the indices of the considered errors in c
+# The variance that stands for "no prior" on the distance at a track's start, m^2 (the
+# smoother's first frame has no prior on p: its readings alone set it).
+DIFFUSE_M2 = 1e6
+
+
+class ConsiderRow(NamedTuple):
+    """One reading as the consider analysis needs it: row `h`, the estimator's variance
+    `R_filter`, the white part `R_white` (m^2) and the sensitivity `m` to c."""
+
+    h: Vector | FloatVector
+    R_filter: float
+    R_white: float
+    m: FloatVector
+
+
+def considered_sigmas(config: EstimatorConfig) -> tuple[float, float]:
+    """(sigma of delta, sigma of b) for `config`; 0 for one the state estimates or the
+    config switches off (`consider.enabled` false: both 0)."""
+    if not config.consider.enabled:
+        return 0.0, 0.0
+    delta = 0.0 if config.scale.enabled else config.scale.initial_sigma
+    overshoot = 0.0 if config.depth_bias.enabled else config.depth_noise.overshoot_sigma_per_m
+    return delta, overshoot
+
+
+class ConsiderCovariance:
+    """Cov(x^ - x) and Cov(x^ - x, c) of one track, for a state of `dim` components.
+
+    `sigmas`: the considered errors' standard deviations (`considered_sigmas`). Call
+    `start` when the estimator (re)starts a track, `predict` for each motion step and
+    `correct` for each reading it applies, in its order.
+    """
+
+    def __init__(self, dim: int, sigmas: tuple[float, float]) -> None:
+        self.dim = dim
+        self.sigmas = sigmas
+        self._var_c = [sigmas[0] * sigmas[0], sigmas[1] * sigmas[1]]  # P_cc (diagonal)
+        # On Python floats, as `state.correct_floats`: a few entries, where numpy's per-call
+        # cost would exceed the EKF's whole update.
+        self._E: FloatMatrix = [[0.0] * dim for _ in range(dim)]  # P_ee
+        self._C: FloatMatrix = [[0.0, 0.0] for _ in range(dim)]  # P_ec
+
+    @property
+    def active(self) -> bool:
+        """Whether any error is considered (else `variance_m2` is the filter's)."""
+        return any(s > 0 for s in self.sigmas)
+
+    @property
+    def variance_m2(self) -> float:
+        """The distance's error variance, m^2."""
+        return self._E[0][0]
+
+    @property
+    def shared_m2(self) -> float:
+        """The part of `variance_m2` that the shared errors make: with e = w + D c (w
+        independent of c), Cov(e, c) = D P_cc, so (D P_cc D^T)_pp = sum_c P_ec[p, c]^2 / var_c."""
+        row = self._C[0]
+        return sum(row[c] * row[c] / self._var_c[c] for c in (0, 1) if self._var_c[c] > 0.0)
+
+    @property
+    def covariance(self) -> tuple[Matrix, Matrix]:
+        """(P_ee, P_ec) as arrays."""
+        return np.array(self._E), np.array(self._C)
+
+    def start(self, P0: Matrix | FloatMatrix, m0: Vector | FloatVector | None = None) -> None:
+        """A track that starts with the estimator's covariance `P0`, its distance set to a
+        reading of sensitivity `m0` to c (None: a prior that shares no error with c)."""
+        n = self.dim
+        self._E = [[float(P0[i][j]) for j in range(n)] for i in range(n)]
+        self._C = [[0.0, 0.0] for _ in range(n)]
+        if m0 is not None:
+            cross = [self._var_c[0] * float(m0[0]), self._var_c[1] * float(m0[1])]
+            self._C[0] = cross  # Cov(m0^T c, c)
+            self._E[0][0] += float(m0[0]) * cross[0] + float(m0[1]) * cross[1]
+
+    def predict(self, F: Matrix | FloatMatrix, Q: Matrix | FloatMatrix) -> None:
+        """One motion step x_k = F x_{k-1} + u + w, Var w = Q (u known)."""
+        n = self.dim
+        F_ = F.tolist() if isinstance(F, np.ndarray) else F
+        Q_ = Q.tolist() if isinstance(Q, np.ndarray) else Q
+        E, C = self._E, self._C
+        if n == 2:  # [p, v]: written out (the generic sums cost 10x)
+            (f00, f01), (f10, f11) = F_
+            (e00, e01), (_, e11) = E
+            a00, a01 = f00 * e00 + f01 * e01, f00 * e01 + f01 * e11  # F E
+            a10, a11 = f10 * e00 + f11 * e01, f10 * e01 + f11 * e11
+            p01 = a00 * f10 + a01 * f11 + Q_[0][1]
+            self._E = [
+                [a00 * f00 + a01 * f01 + Q_[0][0], p01],
+                [p01, a10 * f10 + a11 * f11 + Q_[1][1]],
+            ]
+            (c00, c01), (c10, c11) = C
+            self._C = [
+                [f00 * c00 + f01 * c10, f00 * c01 + f01 * c11],
+                [f10 * c00 + f11 * c10, f10 * c01 + f11 * c11],
+            ]
+            return
+        FE = [[sum([Fi[k] * E[k][j] for k in range(n)]) for j in range(n)] for Fi in F_]
+        self._E = [
+            [sum([FE[i][k] * F_[j][k] for k in range(n)]) + Q_[i][j] for j in range(n)]
+            for i in range(n)
+        ]
+        self._C = [[sum([Fi[k] * C[k][c] for k in range(n)]) for c in (0, 1)] for Fi in F_]
+
+    def correct(
+        self,
+        P_filter: Matrix | FloatMatrix,
+        h: Vector | FloatVector,
+        R_filter: float,
+        R_white: float,
+        m: Vector | FloatVector,
+        frozen: int | None = None,
+    ) -> FloatMatrix:
+        """A reading of row `h` applied with the estimator's gain K = P h / (h^T P h + R)
+        (`P_filter`, `R_filter`: its own covariance before the reading and the variance it
+        gives the reading; K[frozen] = 0 for a Schmidt-frozen component); `R_white`: the
+        reading's white variance, `m`: its sensitivity to c. Returns the estimator's own
+        covariance after the reading (Joseph form), for the next reading of the frame."""
+        n = self.dim
+        P = P_filter.tolist() if isinstance(P_filter, np.ndarray) else P_filter
+        m0, m1 = float(m[0]), float(m[1])
+        if n == 2 and h[0] == 1.0 and h[1] == 0.0:
+            return self._correct_p(P, R_filter, R_white, m0, m1)
+        h_ = [float(value) for value in h]
+        nz, _, _, K = gain_floats(P, h_, R_filter, frozen)
+        E, C, var_c = self._E, self._C, self._var_c
+        # Pm = P_ec m = Cov(x^ - x, m^T c); v = A Pm with A = I - K h^T.
+        Pm = [Ci[0] * m0 + Ci[1] * m1 for Ci in C]
+        hPm = sum([h_[k] * Pm[k] for k in nz])
+        v = [Pm[i] - K[i] * hPm for i in range(n)]
+        q = var_c[0] * m0 * m0 + var_c[1] * m1 * m1 + R_white
+        AEA = _sandwich(E, h_, nz, K)
+        self._E = [
+            [AEA[i][j] + v[i] * K[j] + K[i] * v[j] + q * K[i] * K[j] for j in range(n)]
+            for i in range(n)
+        ]
+        hC = [sum([h_[k] * C[k][c] for k in nz]) for c in (0, 1)]
+        gain_c = [var_c[0] * m0, var_c[1] * m1]  # P_cc m
+        self._C = [[C[i][c] - K[i] * hC[c] + K[i] * gain_c[c] for c in (0, 1)] for i in range(n)]
+        APA = _sandwich(P, h_, nz, K)
+        return [[APA[i][j] + R_filter * K[i] * K[j] for j in range(n)] for i in range(n)]
+
+    def _correct_p(
+        self, P: FloatMatrix, R_filter: float, R_white: float, m0: float, m1: float
+    ) -> FloatMatrix:
+        """`correct` for a reading of p on the [p, v] state, written out (A = [[1 - k0, 0],
+        [-k1, 1]])."""
+        (P00, P01), (_, P11) = P
+        S = P00 + R_filter
+        k0, k1 = P00 / S, P01 / S
+        a = 1.0 - k0
+        (e00, e01), (_, e11) = self._E
+        (c00, c01), (c10, c11) = self._C
+        g0, g1 = self._var_c[0] * m0, self._var_c[1] * m1  # P_cc m
+        pm0, pm1 = c00 * m0 + c01 * m1, c10 * m0 + c11 * m1  # P_ec m
+        v0, v1 = a * pm0, pm1 - k1 * pm0  # A P_ec m
+        q = g0 * m0 + g1 * m1 + R_white
+        E01 = a * (e01 - k1 * e00) + v0 * k1 + k0 * v1 + q * k0 * k1
+        self._E = [
+            [a * a * e00 + 2.0 * v0 * k0 + q * k0 * k0, E01],
+            [E01, e11 - 2.0 * k1 * e01 + k1 * k1 * e00 + 2.0 * v1 * k1 + q * k1 * k1],
+        ]
+        self._C = [
+            [a * c00 + k0 * g0, a * c01 + k0 * g1],
+            [c10 - k1 * c00 + k1 * g0, c11 - k1 * c01 + k1 * g1],
+        ]
+        P01_new = a * (P01 - k1 * P00) + R_filter * k0 * k1
+        return [
+            [a * a * P00 + R_filter * k0 * k0, P01_new],
+            [P01_new, P11 - 2.0 * k1 * P01 + k1 * k1 * P00 + R_filter * k1 * k1],
+        ]
+
+    def apply(
+        self,
+        P_filter: Matrix | FloatMatrix,
+        rows: list[ConsiderRow],
+        frozen: int | None = None,
+    ) -> FloatMatrix:
+        """`correct` for each of `rows` in order (one with an infinite variance has no weight:
+        skipped); the estimator's covariance after them."""
+        P = P_filter.tolist() if isinstance(P_filter, np.ndarray) else P_filter
+        for row in rows:
+            if math.isfinite(row.R_filter):
+                P = self.correct(P, row.h, row.R_filter, row.R_white, row.m, frozen)
+        return P
+
+    def depth_row(
+        self,
+        config: EstimatorConfig,
+        h: Vector | FloatVector,
+        R_filter: float,
+        depth_m: float,
+        sigma_m: float,
+        p_m: float,
+    ) -> ConsiderRow:
+        """A depth reading `depth_m` of sigma `sigma_m` (the overshoot's included) applied
+        with variance `R_filter`, linearised at distance `p_m`."""
+        R_white = self.depth_white_variance(config, depth_m, sigma_m, R_filter)
+        return ConsiderRow(h, R_filter, R_white, self.depth_sensitivity(config, p_m))
+
+    def keypoint_row(
+        self, h: Vector | FloatVector, R_filter: float, keypoint_m: float
+    ) -> ConsiderRow:
+        """A keypoint reading `keypoint_m` applied with row `h` and variance `R_filter`."""
+        return ConsiderRow(h, R_filter, R_filter, self.keypoint_sensitivity(keypoint_m))
+
+    def depth_sensitivity(self, config: EstimatorConfig, p_m: float) -> FloatVector:
+        """m of a depth reading at distance `p_m`: (p - start)+ on b (c = [delta, b])."""
+        return [0.0, max(p_m - config.depth_noise.overshoot_start_m, 0.0)]
+
+    def keypoint_sensitivity(self, keypoint_m: float) -> FloatVector:
+        """m of a keypoint reading `keypoint_m`: -kp on delta (kp = p / (1 + delta))."""
+        return [-keypoint_m, 0.0]
+
+    def depth_white_variance(
+        self, config: EstimatorConfig, depth_m: float, sigma_m: float, R_filter: float
+    ) -> float:
+        """The white part of a depth reading given `R_filter` (its sigma `sigma_m` with the
+        overshoot's added in quadrature, then any robust weight): the overshoot's part, now
+        considered, taken out in the same proportion."""
+        if self.sigmas[OVERSHOOT] <= 0 or config.depth_bias.enabled:
+            return R_filter
+        past = max(depth_m - config.depth_noise.overshoot_start_m, 0.0)
+        overshoot_var = (config.depth_noise.overshoot_sigma_per_m * past) ** 2
+        total = sigma_m * sigma_m
+        if not total > overshoot_var:
+            return R_filter
+        return R_filter * (1.0 - overshoot_var / total)
+
+
+def _sandwich(M: FloatMatrix, h: FloatVector, nz: list[int], K: FloatVector) -> FloatMatrix:
+    """A M A^T for A = I - K h^T (`nz`: the indices where h is not 0)."""
+    n = len(M)
+    hM = [sum([h[k] * M[k][j] for k in nz]) for j in range(n)]  # h^T M
+    AM = [[M[i][j] - K[i] * hM[j] for j in range(n)] for i in range(n)]
+    AMh = [sum([AM[i][k] * h[k] for k in nz]) for i in range(n)]  # (A M) h
+    return [[AM[i][j] - AMh[i] * K[j] for j in range(n)] for i in range(n)]

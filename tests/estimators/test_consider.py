@@ -1,0 +1,223 @@
+"""The reported variance with the errors every frame shares (`consider.enabled`,
+estimators/consider.py): the keypoint's scale and the depth's overshoot as consider
+parameters of the estimator's own gains.
+
+Checked three ways: against the augmented-state algebra written out independently with
+numpy ([e; c] propagated as one linear system), against a Monte Carlo of the estimators
+themselves (the reported variance is the error's), and as a pure reporting change (the
+estimate is the same with and without it).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+from estimators.config import (
+    ConsiderConfig,
+    DepthNoiseConfig,
+    EkfConfig,
+    EstimatorConfig,
+    GateConfig,
+    KeypointCheckConfig,
+    ScaleConfig,
+    SmootherConfig,
+)
+from estimators.consider import ConsiderCovariance, considered_sigmas
+from estimators.ekf import PaperEkf
+from estimators.records import Measurement
+from estimators.registry import create
+
+Array = NDArray[np.float64]
+SIGMAS = (0.1, 0.1)  # delta, b
+
+
+def augmented_predict(P_aug: Array, F: Array, Q: Array) -> Array:
+    """[e; c] over one motion step: e <- F e - w, c <- c."""
+    d = F.shape[0]
+    M = np.eye(d + 2)
+    M[:d, :d] = F
+    out = M @ P_aug @ M.T
+    out[:d, :d] += Q
+    return out
+
+
+def augmented_correct(P_aug: Array, K: Array, h: Array, m: Array, R_white: float) -> Array:
+    """[e; c] over one reading z = h^T x + m^T c + v with the gain K: e <- (I - K h^T) e +
+    K m^T c + K v."""
+    d = K.shape[0]
+    M = np.eye(d + 2)
+    M[:d, :d] -= np.outer(K, h)
+    M[:d, d:] = np.outer(K, m)
+    out = M @ P_aug @ M.T
+    out[:d, :d] += R_white * np.outer(K, K)
+    return out
+
+
+@pytest.mark.parametrize("dim", [2, 3, 4])
+def test_the_recursion_is_the_augmented_linear_system(dim: int) -> None:
+    """Random steps and readings (rows of p alone and general rows, a frozen component):
+    P_ee and P_ec equal the joint covariance of [e; c] propagated as one linear system, and
+    the returned covariance is the estimator's own (Joseph form with its gain)."""
+    rng = np.random.default_rng(dim)
+    consider = ConsiderCovariance(dim, SIGMAS)
+    A0 = rng.normal(size=(dim, dim))
+    P0 = A0 @ A0.T + np.eye(dim)
+    m0 = rng.normal(size=2)
+    consider.start(P0, m0)
+    P_aug = np.zeros((dim + 2, dim + 2))
+    P_aug[:dim, :dim] = P0
+    P_aug[dim:, dim:] = np.diag(np.square(SIGMAS))
+    # Started at a reading of sensitivity m0: e_p = m0^T c + (white, in P0).
+    e_p = np.zeros(dim)
+    e_p[0] = 1.0
+    M = np.eye(dim + 2)
+    M[:dim, dim:] = np.outer(e_p, m0)
+    P_aug = M @ P_aug @ M.T
+    P_filter = P0.copy()
+    for _ in range(12):
+        F = np.eye(dim) + 0.1 * rng.normal(size=(dim, dim))
+        B = rng.normal(size=(dim, dim))
+        Q = 0.01 * (B @ B.T)
+        consider.predict(F, Q)
+        P_aug = augmented_predict(P_aug, F, Q)
+        P_filter = F @ P_filter @ F.T + Q
+        for general in (False, True):
+            h = rng.normal(size=dim) if general else e_p
+            m = rng.normal(size=2)
+            R_filter, R_white = 0.2, 0.1
+            frozen = dim - 1 if general and dim > 2 else None
+            K = P_filter @ h / (h @ P_filter @ h + R_filter)
+            if frozen is not None:
+                K[frozen] = 0.0
+            after = np.array(consider.correct(P_filter, h, R_filter, R_white, m, frozen))
+            P_aug = augmented_correct(P_aug, K, h, m, R_white)
+            A = np.eye(dim) - np.outer(K, h)
+            P_filter = A @ P_filter @ A.T + R_filter * np.outer(K, K)
+            np.testing.assert_allclose(after, P_filter, rtol=1e-10, atol=1e-12)
+            P_ee, P_ec = consider.covariance
+            np.testing.assert_allclose(P_ee, P_aug[:dim, :dim], rtol=1e-9, atol=1e-12)
+            np.testing.assert_allclose(P_ec, P_aug[:dim, dim:], rtol=1e-9, atol=1e-12)
+    assert consider.variance_m2 == pytest.approx(P_aug[0, 0], rel=1e-9)
+    # The shared errors' part of the distance's variance: Cov(e_p, c) P_cc^-1 Cov(c, e_p).
+    cross = P_aug[0, dim:]
+    shared = float(cross @ np.linalg.inv(P_aug[dim:, dim:]) @ cross)
+    assert consider.shared_m2 == pytest.approx(shared, rel=1e-9)
+    assert 0.0 < consider.shared_m2 < consider.variance_m2
+
+
+def _config(kind: str, *, enabled: bool, scale: bool = False) -> EstimatorConfig:
+    """No gate, no keypoint check, no robust loss: the estimators are the linear filters
+    the analysis assumes; the overshoot's prior 0.1 per metre past 4 m."""
+    return EstimatorConfig(
+        kind=kind,
+        gate=GateConfig(kind="none"),
+        depth_noise=DepthNoiseConfig(overshoot_start_m=4.0, overshoot_sigma_per_m=0.1),
+        keypoint_check=KeypointCheckConfig(enabled=False),
+        consider=ConsiderConfig(enabled=enabled),
+        ekf=EkfConfig(variant="keypoint_measurement"),
+        smoother=SmootherConfig(robust="none"),
+        scale=ScaleConfig(enabled=scale),
+    )
+
+
+def _truth_m(t_s: float) -> float:
+    return 6.0 + 0.5 * math.sin(t_s)
+
+
+def _run(kind: str, enabled: bool, trials: int, frames: int) -> tuple[Array, Array, Array, Array]:
+    """(final errors, final reported variances, the same of the last smoothed estimate)
+    over `trials` seeded streams: a person about 6 m away (past the overshoot's start),
+    each stream drawing its own delta and b from the priors the analysis assumes, then
+    white noise on every frame."""
+    rng = np.random.default_rng(20261218)
+    errors, variances, smoothed_errors, smoothed_variances = [], [], [], []
+    for _ in range(trials):
+        estimator = create(_config(kind, enabled=enabled))
+        b, delta = rng.normal(0.0, SIGMAS[1]), rng.normal(0.0, SIGMAS[0])
+        for k in range(frames):
+            t = k / 30.0
+            p = _truth_m(t)
+            depth_sigma, kp_sigma = 0.05 + 0.01 * p, 0.05 + 0.06 * p
+            estimate = estimator.update(
+                Measurement(
+                    t_ns=round(t * 1e9),
+                    depth_m=p + b * (p - 4.0) + rng.normal(0.0, depth_sigma),
+                    depth_sigma_m=depth_sigma,
+                    keypoint_m=p * (1.0 - delta) + rng.normal(0.0, kp_sigma),
+                    keypoint_sigma_m=kp_sigma,
+                )
+            )
+        errors.append(estimate.distance_m - p)
+        variances.append(estimate.variance_m2)
+        smoothed = estimate.smoothed
+        if smoothed is not None:
+            smoothed_errors.append(smoothed.distance_m - _truth_m(smoothed.t_ns * 1e-9))
+            smoothed_variances.append(smoothed.variance_m2)
+    return (
+        np.array(errors),
+        np.array(variances),
+        np.array(smoothed_errors),
+        np.array(smoothed_variances),
+    )
+
+
+@pytest.mark.parametrize("kind", ["ekf", "smoother"])
+def test_the_reported_variance_is_the_errors_where_the_filters_is_not(kind: str) -> None:
+    """Monte Carlo (300 seeded streams of 2 s at 6 m): without the analysis the errors
+    every frame shares average away in the filter's P and NEES is 2 (EKF) to 5 (smoother;
+    18 for its smoothed estimate); with it NEES is 1 within the draw's spread (the EKF's a
+    little under: its Q exceeds the stream's smooth motion). The estimates are the same."""
+    errors_off, variances_off, smoothed_off, smoothed_var_off = _run(kind, False, 300, 60)
+    errors_on, variances_on, smoothed_on, smoothed_var_on = _run(kind, True, 300, 60)
+    np.testing.assert_array_equal(errors_on, errors_off)
+    np.testing.assert_array_equal(smoothed_on, smoothed_off)
+    if kind == "smoother":
+        # The smoothed estimate 1 s back: its white part scaled as the filter's, plus the
+        # shared errors' part of that frame's online variance (it does not average away).
+        assert smoothed_on.size == 300
+        assert float(np.mean(smoothed_off**2 / smoothed_var_off)) > 5.0  # 17.8
+        assert 0.75 <= float(np.mean(smoothed_on**2 / smoothed_var_on)) <= 1.25  # 0.96
+    nees_off = float(np.mean(errors_off**2 / variances_off))
+    nees_on = float(np.mean(errors_on**2 / variances_on))
+    assert nees_off > 1.8
+    assert 0.75 <= nees_on <= 1.25
+    inside = float(np.mean(np.abs(errors_on) <= 2.0 * np.sqrt(variances_on)))
+    assert 0.92 <= inside <= 0.99
+
+
+def test_within_the_start_and_with_the_scale_estimated_nothing_is_considered() -> None:
+    """A person at 2 m (the depth's overshoot starts at 4 m) with the scale estimated: both
+    considered errors are 0 or in the state, so the reported variance is the filter's (to
+    1e-6: the smoother's first frame stands for "no prior on p" with a 1e6 m^2 one)."""
+    assert considered_sigmas(_config("ekf", enabled=False)) == (0.0, 0.0)
+    assert considered_sigmas(_config("ekf", enabled=True)) == SIGMAS
+    assert considered_sigmas(_config("ekf", enabled=True, scale=True)) == (0.0, 0.1)
+    for kind in ("ekf", "smoother"):
+        on = create(_config(kind, enabled=True, scale=True))
+        off = create(_config(kind, enabled=False, scale=True))
+        for k in range(30):
+            m = Measurement(t_ns=k * 33_333_333, depth_m=2.0, keypoint_m=2.05)
+            a, b = on.update(m), off.update(m)
+            assert a.distance_m == b.distance_m
+            assert a.variance_m2 == pytest.approx(b.variance_m2, rel=1e-6), (kind, k)
+
+
+def test_the_paper_variants_refuse_the_analysis() -> None:
+    config = EstimatorConfig(
+        kind="ekf",
+        consider=ConsiderConfig(enabled=True),
+        ekf=EkfConfig(variant="constant_velocity"),
+    )
+    with pytest.raises(
+        ValueError,
+        match=re.escape(
+            "consider.enabled needs ekf.variant keypoint_measurement (the analysis follows "
+            "a filter whose readings are corrections), got 'constant_velocity'"
+        ),
+    ):
+        PaperEkf(config)
