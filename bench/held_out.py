@@ -185,6 +185,29 @@ def pooled(runs: dict[tuple[str, Family, int], dict[str, Series]], keep) -> dict
     return out
 
 
+def same_frames(source: Series, smoother: Series, mask_of=None) -> tuple[float, float, int]:  # type: ignore[no-untyped-def]
+    """(source RMSE, smoother RMSE, frames) in cm over the frames where both have a value
+    (and `mask_of(truth)`): the rows' own RMSEs pool different frames, since the smoother
+    answers through gaps where a single source has nothing."""
+    a, _, truth = source.arrays()
+    b, _, _ = smoother.arrays()
+    m = np.isfinite(a) & np.isfinite(b) & np.isfinite(truth)
+    if mask_of is not None:
+        m &= mask_of(truth)
+    if not m.any():
+        return math.nan, math.nan, 0
+    ea, eb = error_stats(a[m], truth[m]), error_stats(b[m], truth[m])
+    return 100 * ea.rmse_m, 100 * eb.rmse_m, int(m.sum())
+
+
+def same_frames_cells(pool: dict[str, Series], mask_of=None) -> list[str]:  # type: ignore[no-untyped-def]
+    out = []
+    for m in SINGLE_SOURCES:
+        a, b, n = same_frames(pool[m], pool[SMOOTHER], mask_of)
+        out.append("-" if n == 0 else f"{f2(a)} / {f2(b)} ({n})")
+    return out
+
+
 def consistency_cells(c: Cell) -> list[str]:
     if not math.isfinite(c.nees):
         return ["-", "-"]
@@ -236,6 +259,26 @@ def report(
             [s, *(f2(cells[m].rmse_cm) for m in METHODS), *consistency_cells(cells[SMOOTHER])]
         )
     lines += ["## RMSE [cm] per scenario", "", table(header, rows), ""]
+
+    same_header = [*(f"{m} / smoother (frames)" for m in SINGLE_SOURCES)]
+    same_rows = [[s, *same_frames_cells(by_scenario[s])] for s in scenarios]
+    same_rows += [
+        [band_label(b), *same_frames_cells(everything, lambda t, b=b: band_mask(t, b))]
+        for b in RANGE_BANDS_M
+    ]
+    lines += [
+        "## On the same frames: each single source against the smoother [cm]",
+        "",
+        "Each row above pools the frames where that row has a value; a single source has none",
+        "in a gap (no depth in holes or past 10 m, no keypoint when it is dropped), where the",
+        "smoother answers from the other sensor or its prediction. Here each single source and",
+        "the smoother are taken on the frames where both have a value (per scenario, then per",
+        "band with every scenario pooled). Informative only: the targets below keep each row's",
+        "own frames.",
+        "",
+        table(["scenario or band", *same_header], same_rows),
+        "",
+    ]
 
     band_rows = []
     for band in RANGE_BANDS_M:

@@ -71,6 +71,35 @@ def test_verdicts_on_hand_made_errors(bench: ModuleType) -> None:
     assert "2 of 7 targets met." in text
 
 
+def test_the_same_frames_table_takes_only_frames_both_have(bench: ModuleType) -> None:
+    # 100 frames at 5 m; the depth (median) has no value on the last 20, where the smoother
+    # is 1 m off (a gap): its own RMSE pools them, the same-frames cell does not.
+    n = 100
+    truth = np.full(n, 5.0)
+    depth = truth + 0.10
+    depth[80:] = np.nan
+    smoother = truth + 0.05
+    smoother[80:] = truth[80:] + 1.0
+    pool = {
+        bench.KEYPOINT: bench.Series([truth + 0.20], [np.full(n, np.nan)], [truth]),
+        bench.DEPTH: bench.Series([depth], [np.full(n, np.nan)], [truth]),
+        bench.DEPTH_MEAN: bench.Series([np.full(n, np.nan)], [np.full(n, np.nan)], [truth]),
+        bench.SMOOTHER: bench.Series([smoother], [np.full(n, 0.01)], [truth]),
+    }
+    assert bench.same_frames(pool[bench.DEPTH], pool[bench.SMOOTHER]) == pytest.approx(
+        (10.0, 5.0, 80)
+    )
+    # The whole smoother row: sqrt((80 * 0.05^2 + 20 * 1^2) / 100) = sqrt(0.202) = 0.4494 m.
+    assert bench.cell(pool[bench.SMOOTHER]).rmse_cm == pytest.approx(44.944, abs=1e-3)
+    assert bench.same_frames_cells(pool) == [
+        "20.00 / 44.94 (100)",
+        "10.00 / 5.00 (80)",
+        "-",
+    ]
+    far = bench.same_frames(pool[bench.DEPTH], pool[bench.SMOOTHER], lambda t: t > 7.0)
+    assert far[2] == 0 and np.isnan(far[0])
+
+
 def test_each_row_runs_on_the_stream_of_the_rule(bench: ModuleType) -> None:
     """docs/paper-mapping.md's streams rule: the depth alone as the whole line's median and
     as the paper's mean, the paper EKF on the paper's front end and on default.yaml's; the
