@@ -32,6 +32,7 @@ import numpy as np
 
 from estimators.base import Estimator
 from estimators.config import (
+    ConsiderConfig,
     DepthBiasConfig,
     DepthNoiseConfig,
     EkfConfig,
@@ -275,6 +276,20 @@ def main(argv: list[str] | None = None) -> int:
 
     ms, truth = simulate(args.frames, args.seed)
     configs: list[tuple[str, EstimatorConfig]] = [("ekf", EstimatorConfig(kind="ekf"))]
+    # default.yaml's variance (docs/variance.md): the errors every frame shares considered,
+    # the overshoot's prior sigma 0.1 per metre past 4 m, next to the same filter without.
+    consider = {
+        "consider": ConsiderConfig(enabled=True),
+        "depth_noise": DepthNoiseConfig(overshoot_sigma_per_m=0.1),
+    }
+    measurement_ekf = EkfConfig(variant="keypoint_measurement")
+    configs.append(("ekf keypoint_measurement", EstimatorConfig(kind="ekf", ekf=measurement_ekf)))
+    configs.append(
+        (
+            "ekf keypoint_measurement, consider",
+            EstimatorConfig(kind="ekf", ekf=measurement_ekf, **consider),  # type: ignore[arg-type]
+        )
+    )
     # Four states: the scale and the depth bias (its prior sigma per metre past 4 m).
     bias = {
         "depth_bias": DepthBiasConfig(enabled=True),
@@ -300,6 +315,17 @@ def main(argv: list[str] | None = None) -> int:
                 EstimatorConfig(kind="smoother", smoother=SmootherConfig(lag_s=lag)),
             )
         )
+        if lag == 1.0:
+            configs.append(
+                (
+                    f"smoother lag {lag:g} s, consider",
+                    EstimatorConfig(
+                        kind="smoother",
+                        smoother=SmootherConfig(lag_s=lag),
+                        **consider,  # type: ignore[arg-type]
+                    ),
+                )
+            )
         if args.scale:
             for label, extra in (("scale", {}), ("scale + bias", bias)):
                 configs.append(
@@ -369,8 +395,8 @@ def main(argv: list[str] | None = None) -> int:
 def budget_verdicts(runs: list[Run]) -> dict[str, str]:
     out = {}
     for r in runs:
-        if r.name == "ekf" or r.name.startswith("ekf, "):
-            label = "ekf" if r.name == "ekf" else f"ekf with {r.name[5:]}"
+        if r.name.startswith("ekf"):
+            label = f"ekf with {r.name[5:]}" if r.name.startswith("ekf, ") else r.name
             out[f"{label} p99 < 0.1 ms"] = _pass(r.p99_ms < BUDGETS["ekf_p99_ms"])
         if r.name == "smoother lag 1 s" or r.name.startswith("smoother lag 1 s, "):
             states = r.name.removeprefix("smoother lag 1 s").removeprefix(", ")
