@@ -100,6 +100,27 @@ class ConsiderCovariance:
         """The distance's error variance, m^2."""
         return self._E[0][0]
 
+    def snapshot(self) -> tuple[FloatMatrix, FloatMatrix]:
+        """The analysis's state, for `restore` (every update builds new lists)."""
+        return self._E, self._C
+
+    def restore(self, state: tuple[FloatMatrix, FloatMatrix]) -> None:
+        """Back to a `snapshot` (a frame whose readings were not applied after all)."""
+        self._E, self._C = state
+
+    def reset_component(self, index: int, variance: float) -> None:
+        """Component `index` drawn afresh with `variance`, independent of the rest and of
+        c (the EKF's scale on a new target)."""
+        n = self.dim
+        E = [row[:] for row in self._E]
+        for i in range(n):
+            E[index][i] = E[i][index] = 0.0
+        E[index][index] = variance
+        self._E = E
+        C = [row[:] for row in self._C]
+        C[index] = [0.0, 0.0]
+        self._C = C
+
     @property
     def shared_m2(self) -> float:
         """The part of `variance_m2` that the shared errors make: with e = w + D c (w
@@ -169,7 +190,7 @@ class ConsiderCovariance:
         n = self.dim
         P = P_filter.tolist() if isinstance(P_filter, np.ndarray) else P_filter
         m0, m1 = float(m[0]), float(m[1])
-        if n == 2 and h[0] == 1.0 and h[1] == 0.0:
+        if n == 2 and h[0] == 1.0 and h[1] == 0.0 and frozen is None:
             return self._correct_p(P, R_filter, R_white, m0, m1)
         h_ = [float(value) for value in h]
         nz, _, _, K = gain_floats(P, h_, R_filter, frozen)

@@ -443,6 +443,8 @@ class PaperEkf:
             P[s][i] = P[i][s] = 0.0
         P[s][s] = cfg.initial_sigma * cfg.initial_sigma
         self._joint = x, P
+        if self._consider.active:
+            self._consider.reset_component(s, P[s][s])
         self.stats.scale_resets += 1
 
     def _correct_joint(

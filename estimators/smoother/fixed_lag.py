@@ -45,8 +45,9 @@ with this frame's rows, so `ConsiderCovariance` follows it row by row (from P^- 
 row's (h, R), a window's first frame from a diffuse prior on p) and the reported variance
 carries the keypoint's scale and the depth's overshoot as errors every frame shares; the
 smoothed estimate gets its frame's shared part and its white part scaled as the filter's
-(`Frame.consider`). The state, the gate and the
-window keep GTSAM's covariance.
+(`Frame.consider`, set as the frame enters the window; a frame put back by a reseed keeps
+its own). A retry after a solver failure follows the inflated prior's gains. The state,
+the gate and the window keep GTSAM's covariance.
 
 Gate: before adding a depth factor, the prediction F x_{k-1}, F P F^T + Q from the last
 online estimate (its joint marginal) gives y = z - p^- and S = P^-_pp + R for `make_gate`;
@@ -178,6 +179,7 @@ class FixedLagSmoother:
         # The reported variance with the errors every frame shares (`consider.enabled`).
         self._consider = ConsiderCovariance(self._layout.dim, considered_sigmas(config))
         self._consider_rows: list[ConsiderRow] = []  # this frame's readings, as applied
+        self._consider_tag = (1.0, 0.0)  # the newest frame's `Frame.consider`
         self._key = -1
         self._t0_ns: int | None = None
         self._x: Vector | None = None
@@ -390,9 +392,11 @@ class FixedLagSmoother:
         keypoint_row = self._add_keypoint(graph, key, r, x0, P0, teach)
         self.stats.invalid_keypoints += self._keypoint_invalid
         depth_used, keypoint_used = depth_var is not None, keypoint_row is not None
+        self._consider.start(prior)
+        tag = self._consider_frame(prior)
         try:
             self._solver = new_solver(self.config.smoother)
-            x, P, smoothed = self._solve(graph, key, x0, t_s, t_ns, None, [])
+            x, P, smoothed = self._solve(graph, key, x0, t_s, t_ns, None, [], tag)
         except GTSAM_ERRORS:
             # A prior on every component and a reading: this cannot be singular, but never
             # crash: start from the reading with P0 and no window (a keypoint counts as used
@@ -403,10 +407,8 @@ class FixedLagSmoother:
             keypoint_used = keypoint_used and not depth
             if depth:  # the state is the depth reading
                 self._consider_rows = self._consider_rows[:1]
-        if self._consider.active:
             self._consider.start(prior)
-            self._consider.apply(prior, self._consider_rows)
-            self._note_consider(float(P[0, 0]))
+            self._consider_frame(prior)
         self._x, self._P, self._t_s, self._t_ns = x, P, t_s, t_ns
         self._last_reading_t_ns = t_ns
         self.stats.depth_used += depth_used
@@ -480,24 +482,30 @@ class FixedLagSmoother:
         self.stats.depth_gated += depth_gated
 
         self._keypoint_invalid = False
-        result = self._try_frame(t_ns, t_s, dt_s, step, r, x_pred, P_pred, accept_depth)
-        if result is None:
-            self.stats.solver_recoveries += 1
-            self._reseed(x, RECOVERY_INFLATION * P)
-            result = self._try_frame(t_ns, t_s, dt_s, step, r, x_pred, P_pred, accept_depth)
-        self.stats.invalid_keypoints += self._keypoint_invalid
+        # The consider analysis follows the frame's readings before the solve (so that the
+        # frame enters the window with its split) and goes back to the prediction when the
+        # solve fails.
         if self._consider.active:
             self._consider.predict(step.F, step.Q)
+        predicted_consider = self._consider.snapshot()
+        result = self._try_frame(t_ns, t_s, dt_s, step, r, x_pred, P_pred, accept_depth, P_pred)
+        if result is None:
+            self.stats.solver_recoveries += 1
+            self._consider.restore(predicted_consider)
+            inflated = RECOVERY_INFLATION * P
+            self._reseed(x, inflated)
+            # The retry's prior is the inflated one, and so are the gains GTSAM applies.
+            P_gain = predict(x, inflated, step)[1]
+            result = self._try_frame(t_ns, t_s, dt_s, step, r, x_pred, P_pred, accept_depth, P_gain)
+        self.stats.invalid_keypoints += self._keypoint_invalid
         if result is None:
             # The rebuilt window failed too: skip this frame's readings, keep the prediction,
             # and rebuild the window from it on the next frame.
+            self._consider.restore(predicted_consider)
             self._drop_window()
             x_new, P_new, smoothed, depth_used, keypoint_used = x_pred, P_pred, None, False, False
         else:
             x_new, P_new, smoothed, depth_used, keypoint_used = result
-            if self._consider.active:
-                self._consider.apply(P_pred, self._consider_rows)
-                self._note_consider(float(P_new[0, 0]))
         self._x, self._P, self._t_s, self._t_ns = x_new, P_new, t_s, t_ns
         if depth_used or keypoint_used:
             self._last_reading_t_ns = t_ns
@@ -515,11 +523,14 @@ class FixedLagSmoother:
         x_pred: Vector,
         P_pred: Matrix,
         use_depth: bool,
+        P_gain: Matrix,
     ) -> tuple[Vector, Matrix, SmoothedEstimate | None, bool, bool] | None:
         """Add X(k) with its factors and solve; None when GTSAM fails or returns non-finite.
 
         With the scale, the keypoint is linearised where the EKF linearises it: at the
-        prediction (`x_pred`, `P_pred`) corrected by this frame's depth factor."""
+        prediction (`x_pred`, `P_pred`) corrected by this frame's depth factor. `P_gain`: the
+        prior covariance GTSAM's gains come from (`P_pred`, or the inflated one of a retry),
+        for the consider analysis, which the caller rolls back when this returns None."""
         if self._solver is None:
             assert self._x is not None and self._P is not None
             self._reseed(self._x, self._P)
@@ -547,8 +558,9 @@ class FixedLagSmoother:
         keypoint_row = self._add_keypoint(graph, key, r, x_lin, P_lin, teach)
         if keypoint_row is not None:
             rows.append(keypoint_row)
+        tag = self._consider_frame(P_gain)
         try:
-            x, P, smoothed = self._solve(graph, key, x_pred, t_s, t_ns, step, rows)
+            x, P, smoothed = self._solve(graph, key, x_pred, t_s, t_ns, step, rows, tag)
         except GTSAM_ERRORS:
             return None
         return x, P, smoothed, depth_var is not None, keypoint_row is not None
@@ -578,7 +590,10 @@ class FixedLagSmoother:
         except GTSAM_ERRORS:
             self._solver = None  # the retry in `_step` then fails and keeps the prediction
             return
-        self._window.append(Frame(key, self._t_s, self._t_ns, self._frame_ego_mps))
+        # The frame is the last one again: its consider split as it was.
+        self._window.append(
+            Frame(key, self._t_s, self._t_ns, self._frame_ego_mps, self._consider_tag)
+        )
         self._covariances.start(P)
 
     # --- factors --------------------------------------------------------------------------
@@ -682,11 +697,18 @@ class FixedLagSmoother:
             )
             self._consider_rows.append(row)
 
-    def _note_consider(self, filter_variance_m2: float) -> None:
-        """Keep the newest frame's split of its considered variance (`Frame.consider`)."""
-        shared = self._consider.shared_m2
-        white = max(self._consider.variance_m2 - shared, 0.0)
-        self._window.note_consider(white / filter_variance_m2, shared)
+    def _consider_frame(self, P_gain: Matrix) -> tuple[float, float]:
+        """Apply this frame's readings (`_consider_rows`) to the consider analysis with the
+        gains of the prior covariance `P_gain`; the frame's split (`Frame.consider`): its
+        white part over the filter's own variance, and the shared part (m^2)."""
+        consider = self._consider
+        if not consider.active:
+            return (1.0, 0.0)
+        P_after = consider.apply(P_gain, self._consider_rows)
+        shared = consider.shared_m2
+        white = max(consider.variance_m2 - shared, 0.0)
+        self._consider_tag = (white / P_after[0][0], shared)
+        return self._consider_tag
 
     def _consider_keypoint(self, row: Row, keypoint_m: float) -> None:
         """Keep this frame's keypoint reading, applied as `row`, for the consider analysis."""
@@ -704,11 +726,13 @@ class FixedLagSmoother:
         t_ns: int,
         step: Step | None,
         rows: list[Row],
+        consider: tuple[float, float] = (1.0, 0.0),
     ) -> tuple[Vector, Matrix, SmoothedEstimate | None]:
         """Update the solver with X(k) = `x_init` and `graph`; the online and smoothed answers.
 
         `step` is the motion from the previous frame (None for a window's first frame) and
-        `rows` each reading's (h, R) on the state, for the covariance recursion.
+        `rows` each reading's (h, R) on the state, for the covariance recursion; `consider`
+        the frame's `Frame.consider`.
         Raises a GTSAM RuntimeError (or ValueError for a non-finite result).
         """
         solver = self._solver
@@ -718,7 +742,8 @@ class FixedLagSmoother:
         values.insert(key, x_init)
         solver.update(graph, values, {key: t_s})
         window = self._window
-        window.append(Frame(key, t_s, t_ns, 0.0 if self._ego is None else self._ego.current_mps))
+        ego_mps = 0.0 if self._ego is None else self._ego.current_mps
+        window.append(Frame(key, t_s, t_ns, ego_mps, consider))
         window.settle()
         # The smoothers marginalise the keys stamped before (newest - lag); mirror that rule
         # with the same double arithmetic so that the oldest kept frame is known.

@@ -64,11 +64,6 @@ class Window:
             self.stats.smoothed_skipped -= 1
         self.frames.append(frame)
 
-    def note_consider(self, white_ratio: float, shared_m2: float) -> None:
-        """The newest frame's `Frame.consider` (nothing without a frame)."""
-        if self.frames:
-            self.frames[-1] = self.frames[-1]._replace(consider=(white_ratio, shared_m2))
-
     def settle(self) -> None:
         """A frame solved in this window: frames dropped with an earlier one cannot come
         back now."""

@@ -29,8 +29,10 @@ from estimators.config import (
 )
 from estimators.consider import ConsiderCovariance, considered_sigmas
 from estimators.ekf import PaperEkf
-from estimators.records import Measurement
+from estimators.records import Estimate, Measurement
 from estimators.registry import create
+from estimators.smoother import FixedLagSmoother
+from estimators.state import Step
 
 Array = NDArray[np.float64]
 SIGMAS = (0.1, 0.1)  # delta, b
@@ -129,13 +131,16 @@ def _truth_m(t_s: float) -> float:
     return 6.0 + 0.5 * math.sin(t_s)
 
 
-def _run(kind: str, enabled: bool, trials: int, frames: int) -> tuple[Array, Array, Array, Array]:
-    """(final errors, final reported variances, the same of the last smoothed estimate)
-    over `trials` seeded streams: a person about 6 m away (past the overshoot's start),
-    each stream drawing its own delta and b from the priors the analysis assumes, then
-    white noise on every frame."""
+def _run(
+    kind: str, enabled: bool, trials: int, frames: int
+) -> tuple[Array, Array, Array, Array, Array]:
+    """(final errors, final reported variances, the same of the last smoothed estimate,
+    every frame's distance) over `trials` seeded streams: a person about 6 m away (past the
+    overshoot's start), each stream drawing its own delta and b from the priors the
+    analysis assumes, then white noise on every frame."""
     rng = np.random.default_rng(20261218)
     errors, variances, smoothed_errors, smoothed_variances = [], [], [], []
+    distances: list[float] = []
     for _ in range(trials):
         estimator = create(_config(kind, enabled=enabled))
         b, delta = rng.normal(0.0, SIGMAS[1]), rng.normal(0.0, SIGMAS[0])
@@ -152,6 +157,7 @@ def _run(kind: str, enabled: bool, trials: int, frames: int) -> tuple[Array, Arr
                     keypoint_sigma_m=kp_sigma,
                 )
             )
+            distances.append(estimate.distance_m)
         errors.append(estimate.distance_m - p)
         variances.append(estimate.variance_m2)
         smoothed = estimate.smoothed
@@ -163,6 +169,7 @@ def _run(kind: str, enabled: bool, trials: int, frames: int) -> tuple[Array, Arr
         np.array(variances),
         np.array(smoothed_errors),
         np.array(smoothed_variances),
+        np.array(distances),
     )
 
 
@@ -172,8 +179,10 @@ def test_the_reported_variance_is_the_errors_where_the_filters_is_not(kind: str)
     every frame shares average away in the filter's P and NEES is 2 (EKF) to 5 (smoother;
     18 for its smoothed estimate); with it NEES is 1 within the draw's spread (the EKF's a
     little under: its Q exceeds the stream's smooth motion). The estimates are the same."""
-    errors_off, variances_off, smoothed_off, smoothed_var_off = _run(kind, False, 300, 60)
-    errors_on, variances_on, smoothed_on, smoothed_var_on = _run(kind, True, 300, 60)
+    off = _run(kind, False, 300, 60)
+    errors_off, variances_off, smoothed_off, smoothed_var_off, every_off = off
+    errors_on, variances_on, smoothed_on, smoothed_var_on, every_on = _run(kind, True, 300, 60)
+    np.testing.assert_array_equal(every_on, every_off)  # every frame's distance
     np.testing.assert_array_equal(errors_on, errors_off)
     np.testing.assert_array_equal(smoothed_on, smoothed_off)
     if kind == "smoother":
@@ -201,7 +210,10 @@ def test_within_the_start_and_with_the_scale_estimated_nothing_is_considered() -
         on = create(_config(kind, enabled=True, scale=True))
         off = create(_config(kind, enabled=False, scale=True))
         for k in range(30):
-            m = Measurement(t_ns=k * 33_333_333, depth_m=2.0, keypoint_m=2.05)
+            # A new track id at frame 15: the scale starts afresh from its prior, in the
+            # filter and in the analysis alike.
+            track = 1 if k < 15 else 2
+            m = Measurement(t_ns=k * 33_333_333, depth_m=2.0, keypoint_m=2.05, track_id=track)
             a, b = on.update(m), off.update(m)
             assert a.distance_m == b.distance_m
             assert a.variance_m2 == pytest.approx(b.variance_m2, rel=1e-6), (kind, k)
@@ -221,3 +233,73 @@ def test_the_paper_variants_refuse_the_analysis() -> None:
         ),
     ):
         PaperEkf(config)
+
+
+def _far(k: int, t_ns: int | None = None) -> Measurement:
+    """A person at 6 m (past the overshoot's start), both readings."""
+    return Measurement(
+        t_ns=k * 33_333_333 if t_ns is None else t_ns,
+        depth_m=6.0 + 0.01 * math.sin(k),
+        keypoint_m=6.1,
+    )
+
+
+def _smoothed_variances(estimator: object, ms: list[Measurement]) -> dict[int, float]:
+    out = {}
+    for m in ms:
+        e = estimator.update(m)  # type: ignore[attr-defined]
+        if e.smoothed is not None:
+            out[e.smoothed.t_ns] = e.smoothed.variance_m2
+    return out
+
+
+def test_a_frame_smoothed_as_it_enters_the_window_carries_the_shared_part() -> None:
+    """Frames 1.5 s apart (more than the 1 s lag, less than the 2 s gap): each new frame is
+    the oldest of its window at once and reported smoothed in the same update. Its
+    smoothed variance carries the shared errors as the online one does."""
+    stamps = [k * 33_333_333 for k in range(60)]
+    stamps += [stamps[-1] + k * 1_500_000_000 for k in range(1, 4)]
+    ms = [_far(k, t) for k, t in enumerate(stamps)]
+    on = _smoothed_variances(create(_config("smoother", enabled=True)), ms)
+    off = _smoothed_variances(create(_config("smoother", enabled=False)), ms)
+    assert on.keys() == off.keys()
+    for t in stamps[60:]:
+        # 0.068 against 0.042 m^2 after the first gap (the frame untagged: equal).
+        assert on[t] > 1.3 * off[t], (t, on[t], off[t])
+
+
+def _failing(enabled: bool, break_at_ns: int, times: int) -> FixedLagSmoother:
+    """A smoother that leaves out the motion factor of the frame at `break_at_ns`, `times`
+    times (iSAM2 then throws): it retries from a reseeded window, or skips the readings."""
+
+    class Broken(FixedLagSmoother):
+        left = times
+        now_ns = -1
+
+        def update(self, measurement: Measurement) -> Estimate:
+            self.now_ns = measurement.t_ns
+            return super().update(measurement)
+
+        def _motion_factors(self, key_prev: int, key: int, dt_s: float, step: Step) -> list:  # type: ignore[type-arg]
+            if self.now_ns == break_at_ns and self.left > 0:
+                self.left -= 1
+                return []
+            return super()._motion_factors(key_prev, key, dt_s, step)
+
+    return Broken(_config("smoother", enabled=enabled))
+
+
+@pytest.mark.parametrize("times", [1, 2])
+def test_a_solver_failure_keeps_the_shared_part(times: int) -> None:
+    """A failed frame at 6 m (retried from a reseeded window, or its readings skipped): the
+    frame the reseed puts back and every later frame keep the shared errors in their
+    smoothed variance."""
+    ms = [_far(k) for k in range(90)]
+    broken = _failing(True, ms[40].t_ns, times)
+    on = _smoothed_variances(broken, ms)
+    off = _smoothed_variances(_failing(False, ms[40].t_ns, times), ms)
+    assert broken.stats.solver_recoveries == 1
+    assert broken.stats.depth_used == 90 - (times - 1)  # two failures: the frame's skipped
+    assert on.keys() == off.keys()
+    for t in on:
+        assert on[t] > 3.0 * off[t], (t, on[t], off[t])
