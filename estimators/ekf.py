@@ -321,8 +321,7 @@ class PaperEkf:
                 if corrected is None:
                     self.stats.invalid_keypoints += 1
                 else:
-                    if consider.active:
-                        consider.apply(_matrix(s), [consider.keypoint_row(UNIT_P, R, r.keypoint_m)])
+                    self._consider_keypoint(s, R, r.keypoint_m)
                     s, keypoint_used = corrected, True
         elif r.keypoint_m is not None and r.keypoint_sigma_m is not None:
             s = _State(r.keypoint_m, 0.0, P0_pp, 0.0, P0_vv)
@@ -353,11 +352,7 @@ class PaperEkf:
                 if corrected is None:
                     self.stats.invalid_depths += 1
                 else:
-                    if consider.active:
-                        row = consider.depth_row(
-                            self.config, UNIT_P, R, r.depth_m, r.depth_sigma_m, s.p
-                        )
-                        consider.apply(_matrix(s), [row])
+                    self._consider_depth(s, R, r.depth_m, r.depth_sigma_m)
                     s, depth_used = corrected, True
             else:
                 depth_gated = True
@@ -383,14 +378,25 @@ class PaperEkf:
             if corrected is None:
                 self.stats.invalid_keypoints += 1
             else:
-                if consider.active:
-                    consider.apply(_matrix(s), [consider.keypoint_row(UNIT_P, R, r.keypoint_m)])
+                self._consider_keypoint(s, R, r.keypoint_m)
                 s, keypoint_used = corrected, True
 
         self.stats.depth_used += depth_used
         self.stats.keypoint_used += keypoint_used
         self._state = s
         return _estimate(t_ns, s, None, depth_used, keypoint_used, depth_gated)
+
+    def _consider_depth(self, s: _State, R: float, depth_m: float, sigma_m: float) -> None:
+        """The consider analysis of the [p, v] filter's depth correction of the state `s`
+        (before it) with variance `R`."""
+        if self._consider.active:
+            row = self._consider.depth_row(self.config, UNIT_P, R, depth_m, sigma_m, s.p)
+            self._consider.apply(_matrix(s), [row])
+
+    def _consider_keypoint(self, s: _State, R: float, keypoint_m: float) -> None:
+        """The consider analysis of the [p, v] filter's keypoint correction of `s`."""
+        if self._consider.active:
+            self._consider.apply(_matrix(s), [self._consider.keypoint_row(UNIT_P, R, keypoint_m)])
 
     def _predict(
         self, dt_s: float, r: Readings, s: _State, travel_m: float = 0.0
