@@ -38,7 +38,7 @@ from cbgraph.sim.closed_loop import (
     estimator_kinds,
     relative_pose,
 )
-from cbgraph.sim.run import PAPER_FRONTEND, SimFrame, SimRun, camera_for
+from cbgraph.sim.run import SimFrame, SimRun, camera_for
 from cbgraph.sim.scenarios import Trajectory, make_trajectory
 from cbgraph.sources.feed import LockstepFeed
 from estimators.base import Capabilities, EstimatorStats
@@ -181,13 +181,17 @@ def run_closed_loop(
     *,
     estimator: str | None = None,
     seed: int = 0,
-    frontend: FrontendConfig = PAPER_FRONTEND,
+    frontend: FrontendConfig | None = None,
 ) -> FollowRun:
     """Fly the follow controller around `trajectory`'s person (see the module docstring).
 
-    `estimator`: a registry kind or `truth`; None: `config.estimator.kind`. The trajectory
-    must be sampled at `config.sim.rate_hz` (it sets the frames of the sensor model).
+    `estimator`: a registry kind or `truth`; None: `config.estimator.kind`. `frontend`: the
+    S-H line, depth sampling and monocular model the readings go through; None: the
+    config's own (`config.frontend`), as `cbgraph run` would use it. The trajectory must be
+    sampled at `config.sim.rate_hz` (it sets the frames of the sensor model).
     """
+    if frontend is None:
+        frontend = config.frontend
     kind = config.estimator.kind if estimator is None else estimator
     if kind not in estimator_kinds():
         raise ValueError(f"unknown estimator {kind!r}; known: {', '.join(estimator_kinds())}")

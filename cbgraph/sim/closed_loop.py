@@ -84,6 +84,9 @@ class LoopConfig(Protocol):
     @property
     def sim(self) -> SimConfig: ...
 
+    @property
+    def frontend(self) -> FrontendConfig: ...
+
 
 def estimator_kinds() -> list[str]:
     """The estimators a follow run can close the loop with: the registry's and the oracle."""

@@ -20,7 +20,7 @@ from cbgraph.sim.closed_loop import (
     RelativePose,
     follow_metrics,
 )
-from cbgraph.sim.run import simulate
+from cbgraph.sim.run import PAPER_FRONTEND, simulate
 from cbgraph.sim.scenarios import Trajectory
 
 
@@ -97,6 +97,25 @@ def test_perfect_estimator_converges_to_set_point_on_a_still_person(start_m: flo
     assert np.min(run.true_distance_m) >= config.control.min_distance_m
     # The ego velocity handed to the estimator is the drone's motion away from the person.
     np.testing.assert_allclose(run.ego_velocity_mps, -run.drone_forward_mps)
+
+
+def test_the_loop_reads_through_the_configs_own_front_end() -> None:
+    # The oracle flies the same path whatever the readings, so the readings alone differ:
+    # the config's front end (the median along the S-H line) unless one is passed, and the
+    # paper's (the mean, `PAPER_FRONTEND`) when it is the config's or is passed.
+    config = Config()
+    assert config.frontend.depth.statistic == "median"
+    person = still_person(6.0, 4.0)
+    own = run_closed_loop(config, person, estimator="truth", seed=2)
+    passed = run_closed_loop(config, person, estimator="truth", seed=2, frontend=PAPER_FRONTEND)
+    paper = run_closed_loop(
+        replace(config, frontend=PAPER_FRONTEND), person, estimator="truth", seed=2
+    )
+    np.testing.assert_array_equal(own.true_distance_m, paper.true_distance_m)
+    np.testing.assert_array_equal(passed.depth_m, paper.depth_m)
+    both = np.isfinite(own.depth_m) & np.isfinite(paper.depth_m)
+    assert both.sum() > 100
+    assert np.any(own.depth_m[both] != paper.depth_m[both])
 
 
 def test_closed_loop_with_an_estimator_is_deterministic_by_seed() -> None:
