@@ -288,6 +288,12 @@ class ScaleConfig:
         between-people spread is then in the state; what is left is the per-frame part:
         keypoint jitter, lean); None keeps `keypoint_noise.relative`. A sigma that the
         measurement carries still overrides the model.
+    teach_correlation_s (0: off): how long a pose network's misplacement of the joints
+        lasts (s). Consecutive frames show the same pose, so their keypoint errors are not
+        independent, and a second of frames is worth far fewer than 30 readings of s. A
+        teaching frame's keypoint enters with its variance times about 2 tau / dt (dt: the
+        frame interval), the information an AR(1) error of correlation time tau gives per
+        frame over a long run (`estimators.scale.teach_inflation`).
     """
 
     enabled: bool = False
@@ -298,6 +304,7 @@ class ScaleConfig:
     teach_max_width_ratio: float = bounded(0.0, ge=0, le=100)
     reset: Literal["new_track", "never"] = "new_track"
     keypoint_relative: float | None = bounded(0.03, ge=0, le=10)
+    teach_correlation_s: float = bounded(0.0, ge=0, le=60)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.initial) and self.initial > 0):
@@ -316,6 +323,9 @@ class ScaleConfig:
             raise ValueError(f"scale.keypoint_relative must be a number >= 0, got {rel}")
         if self.reset not in ("new_track", "never"):
             raise ValueError(f"scale.reset must be new_track or never, got {self.reset!r}")
+        tau = self.teach_correlation_s
+        if not (math.isfinite(tau) and tau >= 0):
+            raise ValueError(f"scale.teach_correlation_s must be a number >= 0, got {tau}")
 
 
 @dataclass(frozen=True)

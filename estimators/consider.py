@@ -55,12 +55,19 @@ DIFFUSE_M2 = 1e6
 
 class ConsiderRow(NamedTuple):
     """One reading as the consider analysis needs it: row `h`, the estimator's variance
-    `R_filter`, the white part `R_white` (m^2) and the sensitivity `m` to c."""
+    `R_filter`, the white part `R_white` (m^2) and the sensitivity `m` to c; `h_error`: the
+    row the reading's true error has on the state's error where it is not `h` (None: `h`).
+
+    The smoother with the scale (`scale.enabled`) takes a keypoint on a frame that does not
+    teach s as a reading s^ kp of p (row u_p) and folds s's uncertainty into its variance as
+    if it were new on every frame; its true error kp (s^ - s) + s v is shared with every
+    other such frame through s's error: `h_error` = u_p - kp u_s, `R_white` = (s sigma)^2."""
 
     h: Vector | FloatVector
     R_filter: float
     R_white: float
     m: FloatVector
+    h_error: Vector | FloatVector | None = None
 
 
 def considered_sigmas(config: EstimatorConfig) -> tuple[float, float]:
@@ -181,31 +188,36 @@ class ConsiderCovariance:
         R_white: float,
         m: Vector | FloatVector,
         frozen: int | None = None,
+        h_error: Vector | FloatVector | None = None,
     ) -> FloatMatrix:
         """A reading of row `h` applied with the estimator's gain K = P h / (h^T P h + R)
         (`P_filter`, `R_filter`: its own covariance before the reading and the variance it
         gives the reading; K[frozen] = 0 for a Schmidt-frozen component); `R_white`: the
-        reading's white variance, `m`: its sensitivity to c. Returns the estimator's own
-        covariance after the reading (Joseph form), for the next reading of the frame."""
+        reading's white variance, `m`: its sensitivity to c; `h_error`: the row of its true
+        error on the state's error, where it is not `h` (`ConsiderRow`): A = I - K h_error^T.
+        Returns the estimator's own covariance after the reading (Joseph form), for the next
+        reading of the frame."""
         n = self.dim
         P = P_filter.tolist() if isinstance(P_filter, np.ndarray) else P_filter
         m0, m1 = float(m[0]), float(m[1])
-        if n == 2 and h[0] == 1.0 and h[1] == 0.0 and frozen is None:
+        if n == 2 and h[0] == 1.0 and h[1] == 0.0 and frozen is None and h_error is None:
             return self._correct_p(P, R_filter, R_white, m0, m1)
         h_ = [float(value) for value in h]
         nz, _, _, K = gain_floats(P, h_, R_filter, frozen)
+        he = h_ if h_error is None else [float(value) for value in h_error]
+        nz_e = nz if h_error is None else [k for k in range(n) if he[k] != 0.0]
         E, C, var_c = self._E, self._C, self._var_c
-        # Pm = P_ec m = Cov(x^ - x, m^T c); v = A Pm with A = I - K h^T.
+        # Pm = P_ec m = Cov(x^ - x, m^T c); v = A Pm with A = I - K h_error^T.
         Pm = [Ci[0] * m0 + Ci[1] * m1 for Ci in C]
-        hPm = sum([h_[k] * Pm[k] for k in nz])
+        hPm = sum([he[k] * Pm[k] for k in nz_e])
         v = [Pm[i] - K[i] * hPm for i in range(n)]
         q = var_c[0] * m0 * m0 + var_c[1] * m1 * m1 + R_white
-        AEA = _sandwich(E, h_, nz, K)
+        AEA = _sandwich(E, he, nz_e, K)
         self._E = [
             [AEA[i][j] + v[i] * K[j] + K[i] * v[j] + q * K[i] * K[j] for j in range(n)]
             for i in range(n)
         ]
-        hC = [sum([h_[k] * C[k][c] for k in nz]) for c in (0, 1)]
+        hC = [sum([he[k] * C[k][c] for k in nz_e]) for c in (0, 1)]
         gain_c = [var_c[0] * m0, var_c[1] * m1]  # P_cc m
         self._C = [[C[i][c] - K[i] * hC[c] + K[i] * gain_c[c] for c in (0, 1)] for i in range(n)]
         APA = _sandwich(P, h_, nz, K)
@@ -252,7 +264,7 @@ class ConsiderCovariance:
         P = P_filter.tolist() if isinstance(P_filter, np.ndarray) else P_filter
         for row in rows:
             if math.isfinite(row.R_filter):
-                P = self.correct(P, row.h, row.R_filter, row.R_white, row.m, frozen)
+                P = self.correct(P, row.h, row.R_filter, row.R_white, row.m, frozen, row.h_error)
         return P
 
     def depth_row(

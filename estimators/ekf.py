@@ -79,7 +79,13 @@ from estimators.config import EkfVariant, EstimatorConfig
 from estimators.consider import ConsiderCovariance, ConsiderRow, considered_sigmas
 from estimators.gates import Gate, JumpWatch, make_gate
 from estimators.records import Estimate, Measurement
-from estimators.scale import EgoInput, TargetWatch, readings_config, teaches_scale
+from estimators.scale import (
+    EgoInput,
+    TargetWatch,
+    readings_config,
+    teach_inflation,
+    teaches_scale,
+)
 from estimators.state import (
     FloatMatrix,
     FloatVector,
@@ -559,6 +565,8 @@ class PaperEkf:
             h, predicted_kp = layout.keypoint_row(x)
             y = r.keypoint_m - predicted_kp
             R = _square(r.keypoint_sigma_m)
+            if teach:  # what s learns from it: its error lasts over frames
+                R *= teach_inflation(scale_cfg, dt_s)
             corrected = self._correct_joint(x, P, h, y, R, teach)
             if corrected is None:
                 self.stats.invalid_keypoints += 1

@@ -24,6 +24,7 @@ __all__ = [
     "keypoint_jacobian",
     "keypoint_model",
     "readings_config",
+    "teach_inflation",
     "teaches_scale",
 ]
 
@@ -54,6 +55,21 @@ def teaches_scale(config: ScaleConfig, depth_used_m: float | None, teaches: bool
     on a frame the guard lets teach (`Readings.teaches`: torso not tilted, keypoint judged
     against a depth its history vouches for)."""
     return teaches and depth_used_m is not None and depth_used_m <= config.teach_max_depth_m
+
+
+def teach_inflation(config: ScaleConfig, dt_s: float | None) -> float:
+    """The factor on a teaching keypoint's variance: (1 + phi) / (1 - phi) with
+    phi = exp(-dt / tau), tau = `teach_correlation_s` and dt the frame interval (s); about
+    2 tau / dt for dt << tau, 1 on a track's first frame (`dt_s` None) and with tau = 0.
+
+    An AR(1) error of correlation time tau, sampled every dt, averages over a long run as if
+    each sample were independent with this many times its variance (the factor is the sum of
+    its autocorrelation over every lag, sum_k phi^|k|)."""
+    tau = config.teach_correlation_s
+    if dt_s is None or tau <= 0.0 or dt_s <= 0.0:
+        return 1.0
+    phi = math.exp(-dt_s / tau)
+    return (1.0 + phi) / (1.0 - phi)
 
 
 class TargetWatch:

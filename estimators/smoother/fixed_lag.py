@@ -93,7 +93,13 @@ from estimators.config import EstimatorConfig
 from estimators.consider import DIFFUSE_M2, ConsiderCovariance, ConsiderRow, considered_sigmas
 from estimators.gates import Gate, JumpWatch, make_gate
 from estimators.records import Estimate, Measurement, SmoothedEstimate
-from estimators.scale import EgoInput, TargetWatch, readings_config, teaches_scale
+from estimators.scale import (
+    EgoInput,
+    TargetWatch,
+    readings_config,
+    teach_inflation,
+    teaches_scale,
+)
 from estimators.smoother.factors import (
     Row,
     depth_row_factor,
@@ -555,7 +561,7 @@ class FixedLagSmoother:
                 corrected = correct(x_pred, P_pred, h_depth, y, depth_var)
                 if corrected is not None:
                     x_lin, P_lin = corrected
-        keypoint_row = self._add_keypoint(graph, key, r, x_lin, P_lin, teach)
+        keypoint_row = self._add_keypoint(graph, key, r, x_lin, P_lin, teach, dt_s)
         if keypoint_row is not None:
             rows.append(keypoint_row)
         tag = self._consider_frame(P_gain)
@@ -645,14 +651,17 @@ class FixedLagSmoother:
         x_lin: Vector,
         P_lin: Matrix,
         teach: bool,
+        dt_s: float | None = None,
     ) -> Row | None:
         """Add the keypoint factor; its (h, R) for the recursion, None if not used.
 
         A frame that teaches the scale (`teach`: a used depth within `teach_max_depth_m`)
         gets `keypoint_factor` of h = p / s linearised at `x_lin` (the depth-corrected
-        prediction). Any other frame, and every frame without the scale, takes the scale as
-        known: a prior on p alone, mean s kp and variance (s sigma)^2 + (kp sigma_s)^2 at
-        s, sigma_s of `x_lin`, `P_lin` (s = 1, sigma_s = 0 without the scale; the graph
+        prediction), its variance times `teach_inflation` of the frame interval `dt_s`
+        (None: a track's first frame). Any other frame, and every frame without the scale,
+        takes the scale as known: a prior on p alone, mean s kp and variance
+        (s sigma)^2 + (kp sigma_s)^2 at s, sigma_s of `x_lin`, `P_lin` (s = 1, sigma_s = 0
+        without the scale; its true error for the consider analysis: `ConsiderRow`; the graph
         analogue of the EKF's consider update; docs/scale-and-ego.md). A keypoint whose
         correction would leave no usable state is not used (`_keypoint_invalid`, counted by
         the caller).
@@ -669,6 +678,7 @@ class FixedLagSmoother:
                 return None
         if teach:
             h, predicted = layout.keypoint_row(x_lin)
+            sigma *= math.sqrt(teach_inflation(self.config.scale, dt_s))
             factor, row = keypoint_factor(key, h, predicted, kp, sigma, x_lin)
             # The EKF's correction from the same point: the state must stay usable.
             after = correct(x_lin, P_lin, h, kp - predicted, row[1])
@@ -684,7 +694,14 @@ class FixedLagSmoother:
             self._keypoint_invalid = True
             return None
         graph.add(on_p_prior(key, layout.on_p(mean), 1.0 / variance))
-        self._consider_keypoint((layout.unit_p, variance), kp)
+        if self._consider.active:
+            considered = self._consider.keypoint_row(layout.unit_p, variance, kp)
+            if self._scaled:
+                # Its true error kp (s^ - s) + s v: shared through s's error (`ConsiderRow`).
+                h_error = layout.unit_p.copy()
+                h_error[layout.s] = -kp
+                considered = considered._replace(R_white=(s * sigma) ** 2, h_error=h_error)
+            self._consider_rows.append(considered)
         return layout.unit_p, variance
 
     def _consider_depth(self, h: Vector, variance: float, r: Readings, p_m: float) -> None:

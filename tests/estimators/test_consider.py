@@ -88,16 +88,25 @@ def test_the_recursion_is_the_augmented_linear_system(dim: int) -> None:
         consider.predict(F, Q)
         P_aug = augmented_predict(P_aug, F, Q)
         P_filter = F @ P_filter @ F.T + Q
-        for general in (False, True):
+        for kind in ("p", "general", "error row"):
+            general = kind == "general"
             h = rng.normal(size=dim) if general else e_p
+            # A reading of p whose true error also has -kp on the last component (the
+            # smoother's keypoint that does not teach the scale, `ConsiderRow.h_error`).
+            h_error = None
+            if kind == "error row":
+                h_error = e_p.copy()
+                h_error[-1] -= 6.0
             m = rng.normal(size=2)
             R_filter, R_white = 0.2, 0.1
             frozen = dim - 1 if general and dim > 2 else None
             K = P_filter @ h / (h @ P_filter @ h + R_filter)
             if frozen is not None:
                 K[frozen] = 0.0
-            after = np.array(consider.correct(P_filter, h, R_filter, R_white, m, frozen))
-            P_aug = augmented_correct(P_aug, K, h, m, R_white)
+            after = np.array(
+                consider.correct(P_filter, h, R_filter, R_white, m, frozen, h_error)
+            )
+            P_aug = augmented_correct(P_aug, K, h if h_error is None else h_error, m, R_white)
             A = np.eye(dim) - np.outer(K, h)
             P_filter = A @ P_filter @ A.T + R_filter * np.outer(K, K)
             np.testing.assert_allclose(after, P_filter, rtol=1e-10, atol=1e-12)

@@ -26,7 +26,12 @@ from estimators.config import (
 )
 from estimators.ekf import PaperEkf
 from estimators.records import Measurement
-from estimators.scale import TargetWatch, keypoint_jacobian, keypoint_model
+from estimators.scale import (
+    TargetWatch,
+    keypoint_jacobian,
+    keypoint_model,
+    teach_inflation,
+)
 
 MS = 1_000_000
 DT_NS = 33 * MS
@@ -76,7 +81,9 @@ def reference_ekf(
 ) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
     """Textbook EKF on [p, v, s] with 3x3 numpy matrices (no gate): F, Q, Joseph-form
     updates, the keypoint h = p / s linearised after the depth update, and the s row of
-    every gain zeroed on frames without a used depth within the teaching range."""
+    every gain zeroed on frames without a used depth within the teaching range; a teaching
+    keypoint's variance times (1 + phi) / (1 - phi), phi = exp(-dt / tau), with tau =
+    `teach_correlation_s` > 0 (1 on the first frame)."""
     ekf, sc = config.ekf, config.scale
     R_d = config.depth_noise.paper_variance_m2
     R_k = config.keypoint_noise.sigma_m**2
@@ -95,6 +102,7 @@ def reference_ekf(
 
     for m in stream:
         teach = m.depth_m is not None and m.depth_m <= sc.teach_max_depth_m
+        inflation = 1.0
         if x is None:
             assert m.depth_m is not None
             x = np.array([m.depth_m, 0.0, sc.initial])
@@ -103,6 +111,9 @@ def reference_ekf(
             )
         else:
             dt = (m.t_ns - last_t) * 1e-9
+            if sc.teach_correlation_s > 0:
+                phi = math.exp(-dt / sc.teach_correlation_s)
+                inflation = (1 + phi) / (1 - phi)
             F = np.array([[1.0, dt, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
             Q = np.diag([ekf.q_p_m2, ekf.q_v_m2ps2, sc.random_walk_sigma_per_sqrt_s**2 * dt])
             x, P = F @ x, F @ P @ F.T + Q
@@ -110,7 +121,8 @@ def reference_ekf(
                 x, P = update(x, P, np.array([1.0, 0.0, 0.0]), m.depth_m - x[0], R_d, not teach)
         if m.keypoint_m is not None:
             H = np.array([1.0 / x[2], 0.0, -x[0] / x[2] ** 2])
-            x, P = update(x, P, H, m.keypoint_m - x[0] / x[2], R_k, not teach)
+            R = R_k * inflation if teach else R_k
+            x, P = update(x, P, H, m.keypoint_m - x[0] / x[2], R, not teach)
         last_t = m.t_ns
         out.append((x.copy(), P.copy()))
     return out
@@ -131,8 +143,13 @@ def synthetic_stream(seed: int, n: int, true_scale: float) -> list[Measurement]:
     return out
 
 
-def test_scaled_ekf_matches_an_independent_numpy_ekf() -> None:
-    config = scaled_config(random_walk_sigma_per_sqrt_s=0.01, keypoint_relative=None)
+@pytest.mark.parametrize("teach_correlation_s", [0.0, 1.0])
+def test_scaled_ekf_matches_an_independent_numpy_ekf(teach_correlation_s: float) -> None:
+    config = scaled_config(
+        random_walk_sigma_per_sqrt_s=0.01,
+        keypoint_relative=None,
+        teach_correlation_s=teach_correlation_s,
+    )
     stream = synthetic_stream(seed=3, n=400, true_scale=1.12)
     ekf = PaperEkf(config)
     reference = reference_ekf(config, stream)
@@ -147,6 +164,17 @@ def test_scaled_ekf_matches_an_independent_numpy_ekf() -> None:
         state = ekf.state
         assert state is not None
         np.testing.assert_allclose(state[1], P[:2, :2], rtol=1e-9, atol=1e-12)
+
+
+def test_teach_inflation_hand_values() -> None:
+    # (1 + e^-x) / (1 - e^-x) with x = dt / tau: 30 Hz and tau = 1 s, x = 1/30, e^-x =
+    # 0.9672161 -> 1.9672161 / 0.0327839 = 60.0056 (2 tau / dt = 60); x = 1: 1.3678794 /
+    # 0.6321206 = 2.1639534; a track's first frame and tau = 0: 1.
+    one_s = ScaleConfig(teach_correlation_s=1.0)
+    assert teach_inflation(one_s, 1 / 30) == pytest.approx(60.0056, abs=1e-4)
+    assert teach_inflation(one_s, 1.0) == pytest.approx(2.1639534, abs=1e-7)
+    assert teach_inflation(one_s, None) == 1.0
+    assert teach_inflation(ScaleConfig(), 1 / 30) == 1.0
 
 
 def test_with_a_known_scale_it_is_the_fixed_scale_filter() -> None:
@@ -183,8 +211,8 @@ def test_scale_converges_to_the_simulated_persons_scale() -> None:
     # assumed 0.50 m (17% off). Tolerance 2% of the true scale.
     # The keypoint noise is white here, as the estimators' model assumes: with the calibrated
     # placement error (3.5% of the S-H length, correlated over 0.5 s) the scale lands 2.1%
-    # off at 7 of its own sigmas (issue 14, part 2: the scale's variance under correlated
-    # keypoint error).
+    # off at 7 of its own sigmas unless `teach_correlation_s` says the error lasts (the
+    # next test).
     ansur = BodySimConfig(male_fraction=0.5, male_sh_m=0.50, relative_spread=0.06)
     white = KeypointSimConfig(placement_sigma=0.0)
     run = simulate(
@@ -206,6 +234,44 @@ def test_scale_converges_to_the_simulated_persons_scale() -> None:
     assert scale is not None
     assert scale[0] == pytest.approx(true_scale, rel=0.02)
     assert scale[1] < 0.02 * true_scale  # and it knows it
+
+
+@pytest.mark.parametrize("seed", [5, 6])
+def test_the_scales_sigma_holds_when_the_keypoint_error_lasts(seed: int) -> None:
+    from cbgraph.frontend.monocular import PinholeModelConfig
+    from cbgraph.sim import simulate
+    from cbgraph.sim.config import BodySimConfig, SimConfig
+    from estimators.smoother import FixedLagSmoother
+
+    # The calibrated keypoint model: each joint misplaced by 3.5% of the S-H length, an AR(1)
+    # error over 0.5 s. As if white (tau 0), 20 s of teaching frames claim sigma_s ~ 0.3% and
+    # miss by 4.7-7.9 sigma (seed 5: +2.1% EKF, +2.3% smoother; seed 6: -1.3%, -2.2%). With
+    # tau = 1 s (about a gait cycle, not the simulation's 0.5 s) each frame is worth 1/60 of
+    # an independent reading: sigma_s ~ 1.5%, the same misses within 1.5 sigma.
+    ansur = BodySimConfig(male_fraction=0.5, male_sh_m=0.50, relative_spread=0.06)
+    run = simulate("discrete", seed=seed, config=SimConfig(body=ansur), max_duration_s=20.0)
+    true_scale = run.person.sh_length_m / PinholeModelConfig().sh_length_m
+    stream = run.measurements()
+    for tau in (0.0, 1.0):
+        for kind in ("ekf", "smoother"):
+            config = dataclasses.replace(
+                scaled_config(teach_correlation_s=tau),
+                kind=kind,
+                depth_noise=DepthNoiseConfig(kind="d435i"),
+                keypoint_noise=KeypointNoiseConfig(),
+                gate=GateConfig(kind="chi2"),
+            )
+            estimator = PaperEkf(config) if kind == "ekf" else FixedLagSmoother(config)
+            for m in stream:
+                estimator.update(m)
+            scale = estimator.scale_estimate
+            assert scale is not None
+            z = (scale[0] - true_scale) / scale[1]
+            if tau == 0.0:
+                assert abs(z) > 4.0, (kind, z)
+            else:
+                assert abs(z) < 2.0, (kind, z)
+                assert 0.01 < scale[1] < 0.03
 
 
 # --- teaching range, reset on a new target --------------------------------------------------
@@ -367,6 +433,10 @@ def test_scale_needs_the_keypoint_measurement_variant() -> None:
         ),
         ({"keypoint_relative": math.inf}, "scale.keypoint_relative must be a number >= 0, got inf"),
         ({"reset": "sometimes"}, "scale.reset must be new_track or never, got 'sometimes'"),
+        (
+            {"teach_correlation_s": math.nan},
+            "scale.teach_correlation_s must be a number >= 0, got nan",
+        ),
     ],
 )
 def test_scale_config_rejects_bad_values(kwargs: dict[str, object], message: str) -> None:

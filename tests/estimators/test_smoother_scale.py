@@ -83,9 +83,11 @@ def reference_filter(
     sigma_rw^2 dt); x0 = [z0, 0, s0], P0 = diag(sigma_z0^2, sigma_rate^2, sigma_s^2).
     A frame whose depth is within `teach_max_depth_m` teaches: the depth with H = [1, 0, 0],
     then the keypoint h = p / s linearised after it, H = [1/s, 0, -p/s^2] (the textbook
-    EKF). Any other frame: each reading of p (the depth; the keypoint as s kp with variance
-    (s sigma)^2 + (kp sigma_s)^2) with H = [1, 0, 0]: s moves only through its correlation
-    with p. Joseph-form updates throughout.
+    EKF), its variance times (1 + phi) / (1 - phi), phi = exp(-dt / tau), with tau =
+    `teach_correlation_s` > 0 (1 on the first frame). Any other frame: each reading of p
+    (the depth; the keypoint as s kp with variance (s sigma)^2 + (kp sigma_s)^2) with
+    H = [1, 0, 0]: s moves only through its correlation with p. Joseph-form updates
+    throughout.
     """
     sc = config.scale
     q = config.smoother.accel_sigma_mps2**2
@@ -104,12 +106,16 @@ def reference_filter(
     e0 = np.array([1.0, 0.0, 0.0])
     for k, m in enumerate(stream):
         teach = m.depth_m is not None and m.depth_m <= sc.teach_max_depth_m
+        inflation = 1.0
         if k == 0:
             assert m.depth_m is not None
             x = np.array([m.depth_m, 0.0, sc.initial])
             P = np.diag([R_d, config.smoother.initial_rate_sigma_mps**2, sc.initial_sigma**2])
         else:
             dt = (m.t_ns - stream[k - 1].t_ns) * 1e-9
+            if sc.teach_correlation_s > 0:
+                phi = math.exp(-dt / sc.teach_correlation_s)
+                inflation = (1 + phi) / (1 - phi)
             F = np.array([[1.0, dt, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
             Q = np.zeros((3, 3))
             Q[:2, :2] = q * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])
@@ -120,7 +126,8 @@ def reference_filter(
         if m.keypoint_m is not None:
             p, s = x[0], x[2]
             if teach:
-                x, P = update(x, P, np.array([1 / s, 0.0, -p / s**2]), m.keypoint_m - p / s, R_k)
+                H = np.array([1 / s, 0.0, -p / s**2])
+                x, P = update(x, P, H, m.keypoint_m - p / s, R_k * inflation)
             else:
                 R = (s * KP_SIGMA_M) ** 2 + m.keypoint_m**2 * P[2, 2]
                 x, P = update(x, P, e0, s * m.keypoint_m - p, R)
@@ -142,20 +149,34 @@ def assert_matches(smoother: FixedLagSmoother, stream: list[Measurement]) -> Non
     assert smoother.stats.solver_recoveries == 0
 
 
-def test_online_estimate_equals_an_ekf_with_the_same_q_when_every_frame_teaches() -> None:
+@pytest.mark.parametrize("teach_correlation_s", [0.0, 0.5])
+def test_online_estimate_equals_an_ekf_with_the_same_q_when_every_frame_teaches(
+    teach_correlation_s: float,
+) -> None:
     # Depth on every frame within the teaching range: the reference is the textbook EKF on
     # [p, v, s] with the smoother's Q, and the keypoint linearised after the depth as the
     # EKF does. Relinearisation is off and the loss Gaussian, so the graph is this EKF.
     stream = walk_stream(seed=3, n=300, true_scale=1.12, far_m=6.0, depth_every=10**9)
     assert all(m.depth_m is not None for m in stream)
-    config = scaled_config(random_walk_sigma_per_sqrt_s=0.01, teach_max_depth_m=100.0)
+    config = scaled_config(
+        random_walk_sigma_per_sqrt_s=0.01,
+        teach_max_depth_m=100.0,
+        teach_correlation_s=teach_correlation_s,
+    )
     assert_matches(FixedLagSmoother(config), stream)
 
 
-def test_online_estimate_follows_the_consider_rule_on_frames_that_do_not_teach() -> None:
+@pytest.mark.parametrize("teach_correlation_s", [0.0, 1.0])
+def test_online_estimate_follows_the_consider_rule_on_frames_that_do_not_teach(
+    teach_correlation_s: float,
+) -> None:
     # Frames beyond 4 m, beyond 7 m (keypoint only) and every 9th (no depth) do not teach.
     stream = walk_stream(seed=4, n=400, true_scale=0.9)
-    config = scaled_config(random_walk_sigma_per_sqrt_s=0.01, keypoint_relative=None)
+    config = scaled_config(
+        random_walk_sigma_per_sqrt_s=0.01,
+        keypoint_relative=None,
+        teach_correlation_s=teach_correlation_s,
+    )
     assert_matches(FixedLagSmoother(config), stream)
 
 
