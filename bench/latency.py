@@ -20,6 +20,7 @@ and latency-scale.json instead.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import os
 import platform
@@ -339,6 +340,21 @@ def main(argv: list[str] | None = None) -> int:
                         ),
                     )
                 )
+    # What ships: default.yaml's estimator section as it is (the scale with its lasting
+    # teaching error, the consider analysis, the gate and the keypoint check), at a 1 s lag.
+    from cbgraph.config import load_config
+    from cbgraph.paths import config_path
+
+    shipped = load_config(config_path("default")).estimator
+    for kind in ("ekf", "smoother"):
+        configs.append(
+            (
+                f"{kind}, default.yaml",
+                dataclasses.replace(
+                    shipped, kind=kind, smoother=dataclasses.replace(shipped.smoother, lag_s=1.0)
+                ),
+            )
+        )
     load_start = os.getloadavg()
     runs = []
     for name, config in configs:

@@ -3,6 +3,8 @@
 #   python bench/held_out.py --development --config bench/configs/accel1.yaml
 extends: default
 estimator:
+  scale:
+    enabled: false       # as measured: before the scale was on in default.yaml
   consider:
     enabled: false       # as measured (bench/results/development/): before the consider analysis
   smoother:

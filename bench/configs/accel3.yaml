@@ -6,6 +6,8 @@
 #   python bench/follow.py --first-seed 4 --config bench/configs/accel3.yaml
 extends: default
 estimator:
+  scale:
+    enabled: false       # as measured: before the scale was on in default.yaml
   consider:
     enabled: false       # as measured (bench/results/development/): before the consider analysis
   smoother:

@@ -6,5 +6,7 @@
 #   python bench/follow.py --first-seed 4 --config bench/configs/consider.yaml
 extends: default
 estimator:
+  scale:
+    enabled: false       # as measured: before the scale was on in default.yaml
   consider:
     enabled: true

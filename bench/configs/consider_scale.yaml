@@ -7,3 +7,4 @@ extends: default
 estimator:
   scale:
     enabled: true
+    teach_correlation_s: 0.0   # as measured: before default.yaml's 1 s

@@ -3,6 +3,8 @@
 #   python bench/held_out.py --development --config bench/configs/default_sh_filter.yaml
 extends: default
 estimator:
+  scale:
+    enabled: false       # as measured: before the scale was on in default.yaml
   keypoint_derivative:
     enabled: true
     max_rate_mps: 3.0

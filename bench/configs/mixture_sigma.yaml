@@ -5,3 +5,6 @@ extends: default
 frontend:
   depth:
     sigma: mixture
+estimator:
+  scale:
+    enabled: false       # as measured: before the scale was on in default.yaml

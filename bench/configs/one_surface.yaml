@@ -6,6 +6,8 @@ frontend:
   depth:
     second_surface: false
 estimator:
+  scale:
+    enabled: false       # as measured: before the scale was on in default.yaml
   consider:
     enabled: false       # as measured (bench/results/development/): before the consider analysis
   smoother:

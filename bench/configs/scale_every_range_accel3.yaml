@@ -8,6 +8,7 @@ estimator:
     enabled: false       # as measured (bench/results/development/): before the consider analysis
   scale:
     enabled: true
+    teach_correlation_s: 0.0   # as measured: before default.yaml's 1 s
     teach_max_depth_m: .inf
   smoother:
     velocity_tau_s: 0.0    # as measured (follow tuning seeds): constant velocity then

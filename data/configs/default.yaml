@@ -95,15 +95,25 @@ estimator:
     enabled: false
     tau_s: 3.0               # its correlation time: the slope changes with the range
   scale:
-    # Off: on the development worlds it lowers the smoother's open-loop RMSE in every
-    # scenario (held_out --development: 30 of issue 14's 46 targets against 26), but in the
-    # closed loop walking (bench/follow.py --first-seed 4, the tuning seeds 4-7) the
-    # smoother follows worse with it: set-point RMSE 0.63 against 0.56 m, minimum range
-    # 2.44 against 2.99 m (postures 0.52 against 0.52 m, running 2.03 against 2.08 m).
-    enabled: false
+    # On (docs/scale-and-ego.md): the person's size, learnt from depth within 4 m, calibrates
+    # the keypoint. bench/dev_sweep.py (development seeds 0-9) against bench/configs/
+    # consider.yaml (the scale off), smoother RMSE 20.85 / 17.39 / 16.58 / 46.18 / 52.64 /
+    # 53.68 -> 16.71 / 13.65 / 13.33 / 37.49 / 45.03 / 52.18 cm, bands 2.22 / 4.90 / 24.30 /
+    # 76.28 -> 2.14 / 4.67 / 20.73 / 68.58; NEES in [0.7, 1.5] in 4 of 6 scenarios either
+    # way; follow tuning seeds walking 0.404 / 4.00 m -> 0.397 / 3.97 m, running 1.789 ->
+    # 1.796 m, postures 0.215 -> 0.211 m (bench/results/development/sweep-*.md). It was off
+    # while the follow loop read the paper's mean depth, where a bleed streak drove it to
+    # 2.07 m walking (the loop now reads the config's front end).
+    enabled: true
     initial: 1.0
     initial_sigma: 0.1
     random_walk_sigma_per_sqrt_s: 0.0005
+    # A pose network misplaces the joints the same way for as long as the pose lasts: a
+    # teaching keypoint counts as 1/60 of an independent reading at 30 Hz (about one gait
+    # cycle; not the simulation's 0.5 s). As if white, 20 s of teaching claimed sigma_s 0.3%
+    # and missed by 5-8 sigma (tests/estimators/test_scale.py); follow tuning seed 6 taught
+    # s = 0.89 +- 0.02 for a person of 0.98 in 0.5 s.
+    teach_correlation_s: 1.0
     # Only depth up to here teaches the scale. At every range (10 m) it is better on the
     # development worlds with the scale on (held_out --development: 30 of 46 targets against
     # 28, running 41.1 against 53.3 cm; follow tuning seeds walking 0.63 m / 2.44 m against
