@@ -135,6 +135,13 @@ class ConsiderCovariance:
         row = self._C[0]
         return sum(row[c] * row[c] / self._var_c[c] for c in (0, 1) if self._var_c[c] > 0.0)
 
+    def explained_m2(self, index: int) -> float:
+        """The part of `variance_m2` that state component `index`'s error explains,
+        Cov(e_p, e_i)^2 / Var(e_i) (m^2; 0 where Var(e_i) is 0): the smoother's scale, whose
+        error its keypoints past the teaching range share (`ConsiderRow.h_error`)."""
+        var = self._E[index][index]
+        return self._E[0][index] ** 2 / var if var > 0.0 else 0.0
+
     @property
     def covariance(self) -> tuple[Matrix, Matrix]:
         """(P_ee, P_ec) as arrays."""

@@ -111,7 +111,7 @@ estimator:
     # A pose network misplaces the joints the same way for as long as the pose lasts: a
     # teaching keypoint counts as 1/60 of an independent reading at 30 Hz (about one gait
     # cycle; not the simulation's 0.5 s). As if white, 20 s of teaching claimed sigma_s 0.3%
-    # and missed by 5-8 sigma (tests/estimators/test_scale.py); follow tuning seed 6 taught
+    # and missed by 4.7-7.9 sigma (tests/estimators/test_scale.py); follow tuning seed 6 taught
     # s = 0.89 +- 0.02 for a person of 0.98 in 0.5 s.
     teach_correlation_s: 1.0
     # Only depth up to here teaches the scale. At every range (10 m) it is better on the

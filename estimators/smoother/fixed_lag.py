@@ -723,6 +723,9 @@ class FixedLagSmoother:
             return (1.0, 0.0)
         P_after = consider.apply(P_gain, self._consider_rows)
         shared = consider.shared_m2
+        if self._scaled:
+            # The scale's error does not average away over the lag either.
+            shared = min(shared + consider.explained_m2(self._layout.s), consider.variance_m2)
         white = max(consider.variance_m2 - shared, 0.0)
         self._consider_tag = (white / P_after[0][0], shared)
         return self._consider_tag

@@ -312,3 +312,67 @@ def test_a_solver_failure_keeps_the_shared_part(times: int) -> None:
     assert on.keys() == off.keys()
     for t in on:
         assert on[t] > 3.0 * off[t], (t, on[t], off[t])
+
+
+def _scale_run(trials: int, as_white: bool = False) -> tuple[Array, Array, Array, Array]:
+    """(online errors, variances, smoothed errors, variances) of the smoother with the scale
+    over `trials` seeded streams: a person of scale s ~ N(1, 0.1^2) (the prior) at 3 m,
+    depth (sigma 3 cm) and keypoint (p / s, 3% white) for 3 frames, which teach s to a few
+    percent; then, after a gap longer than `max_gap_s` (a new window, s kept), the keypoint
+    alone at 8 m for 2 s: its error is then mostly kp (s^ - s), shared by every frame. `as_white`: the analysis takes those rows as the smoother does, white (the
+    test's control: the analysis before the error row)."""
+    rng = np.random.default_rng(20261220)
+    out: tuple[list[float], list[float], list[float], list[float]] = ([], [], [], [])
+    for _ in range(trials):
+        smoother = create(_config("smoother", enabled=True, scale=True))
+        if as_white:
+            apply = smoother._consider.apply  # type: ignore[attr-defined]
+
+            def white(P, rows, frozen=None, apply=apply):  # type: ignore[no-untyped-def]
+                rows = [
+                    r._replace(h_error=None, R_white=r.R_filter) if r.h_error is not None else r
+                    for r in rows
+                ]
+                return apply(P, rows, frozen)
+
+            smoother._consider.apply = white  # type: ignore[attr-defined]
+        s = rng.normal(1.0, 0.1)
+        for k in range(63):
+            # 3 frames at 3 m, then (a gap longer than max_gap_s: a new window, s kept) at 8 m.
+            t, p = (k / 30.0, 3.0) if k < 3 else (3.0 + (k - 3) / 30.0, 8.0)
+            kp_sigma = 0.03 * p
+            estimate = smoother.update(
+                Measurement(
+                    t_ns=round(t * 1e9),
+                    depth_m=p + rng.normal(0.0, 0.03) if k < 3 else None,
+                    depth_sigma_m=0.03 if k < 3 else None,
+                    keypoint_m=p / s + rng.normal(0.0, kp_sigma),
+                    keypoint_sigma_m=kp_sigma,
+                )
+            )
+        out[0].append(estimate.distance_m - p)
+        out[1].append(estimate.variance_m2)
+        smoothed = estimate.smoothed
+        assert smoothed is not None
+        out[2].append(smoothed.distance_m - p)
+        out[3].append(smoothed.variance_m2)
+    return tuple(np.array(x) for x in out)  # type: ignore[return-value]
+
+
+def test_past_the_teaching_the_smoothers_keypoint_carries_the_scales_error() -> None:
+    """Monte Carlo (200 streams): the smoother's keypoint that does not teach s is a prior on
+    p with s's variance folded in as if new each frame; the analysis follows its true error
+    row u_p - kp u_s (`ConsiderRow.h_error`), and the smoothed estimate counts the part
+    s's error explains as shared (it does not average over the lag): NEES 1 within the
+    draw's spread (0.97 online, 1.21 smoothed). Taken as white, as the smoother takes them,
+    they average away: 2.09 online, 6.67 smoothed."""
+    errors, variances, smoothed, smoothed_var = _scale_run(200)
+    nees = float(np.mean(errors**2 / variances))
+    nees_smoothed = float(np.mean(smoothed**2 / smoothed_var))
+    white = _scale_run(200, as_white=True)
+    np.testing.assert_array_equal(white[0], errors)  # the estimate is the same
+    nees_white = float(np.mean(white[0] ** 2 / white[1]))
+    nees_white_smoothed = float(np.mean(white[2] ** 2 / white[3]))
+    assert 0.7 <= nees <= 1.25
+    assert 0.7 <= nees_smoothed <= 1.25
+    assert nees_white > 1.5 and nees_white_smoothed > 1.5
