@@ -45,7 +45,7 @@ from cbgraph.sim import PAPER_FRONTEND, simulate  # noqa: E402
 from cbgraph.sim.closed_loop import follow_metrics  # noqa: E402
 from cbgraph.sim.config import BodySimConfig, KeypointSimConfig, SimConfig  # noqa: E402
 from cbgraph.sources.feed import LockstepFeed  # noqa: E402
-from estimators.config import EstimatorConfig, ScaleConfig  # noqa: E402
+from estimators.config import EstimatorConfig  # noqa: E402
 from estimators.records import Measurement  # noqa: E402
 from estimators.registry import create, known_kinds  # noqa: E402
 
@@ -303,8 +303,9 @@ def main(argv: list[str] | None = None) -> int:
         f"Command: `{command}` ({elapsed:.0f} s). Config: `data/configs/default.yaml` "
         "(D435i depth noise, chi2 gate); the EKF as `keypoint_measurement`; the paper's front "
         "end (mean depth, pinhole monocular model with L = 0.50 m, sigmas from the estimators' "
-        "noise models). Scale on: `scale.enabled: true` with the defaults "
-        f"({ScaleConfig(enabled=True)}).",
+        "noise models; the closed loop reads through default.yaml's own front end). Scale on: "
+        "`scale.enabled: true` with default.yaml's scale section "
+        f"({dataclasses.replace(config.estimator.scale, enabled=True)}).",
         "",
         f"Scenarios {', '.join(scenarios)}; seeds {seeds[0]}..{seeds[-1]}; the person's true "
         "scale (S-H length / 0.50 m) per seed: "
