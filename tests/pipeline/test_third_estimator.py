@@ -7,9 +7,9 @@ never their names; and every one of its updates happens inside the one frame loo
 from __future__ import annotations
 
 import csv
-import sys
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from collections.abc import Iterator
+from types import ModuleType
 from typing import Any, ClassVar
 
 import numpy as np
@@ -128,18 +128,11 @@ def test_the_toy_closes_the_follow_loop(tmp_path: Path, toy: str) -> None:
 
 
 def test_the_toy_gets_its_rows_in_bench_accuracy(
-    tmp_path: Path, toy: str, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, toy: str, load_bench: Callable[[str], ModuleType]
 ) -> None:
     """bench/accuracy.py runs every registered estimator; the toy appears in the paper's
     table and the consistency table of a short run."""
-    import importlib.util
-
-    path = Path(__file__).resolve().parents[2] / "bench" / "accuracy.py"
-    spec = importlib.util.spec_from_file_location("bench_accuracy", path)
-    assert spec is not None and spec.loader is not None
-    bench = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, spec.name, bench)  # its dataclasses look themselves up
-    spec.loader.exec_module(bench)
+    bench = load_bench("accuracy")
     argv = ["--quick", "--seeds", "1", "--scenarios", "discrete", "--output", str(tmp_path)]
     assert bench.main(argv) == 0
     report = (tmp_path / "accuracy-quick.md").read_text(encoding="utf-8")

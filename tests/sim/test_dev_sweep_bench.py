@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
+from collections.abc import Callable
 from types import ModuleType
 
 import numpy as np
@@ -12,14 +10,8 @@ import pytest
 
 
 @pytest.fixture()
-def sweep(monkeypatch: pytest.MonkeyPatch) -> ModuleType:
-    path = Path(__file__).resolve().parents[2] / "bench" / "dev_sweep.py"
-    spec = importlib.util.spec_from_file_location("bench_dev_sweep", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, spec.name, module)
-    spec.loader.exec_module(module)
-    return module
+def sweep(load_bench: Callable[[str], ModuleType]) -> ModuleType:
+    return load_bench("dev_sweep")
 
 
 def row(text: str, label: str, section: str) -> list[str]:
