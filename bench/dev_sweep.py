@@ -46,6 +46,7 @@ from cbgraph.paths import config_path  # noqa: E402
 from cbgraph.pipeline.evaluate import run_estimators  # noqa: E402
 from cbgraph.pipeline.follow import simulate_follow  # noqa: E402
 from cbgraph.sim import SCENARIOS, simulate  # noqa: E402
+from cbgraph.sim.closed_loop import follow_metrics  # noqa: E402
 from cbgraph.sim.families import DEVELOPMENT_SEEDS, FAMILIES, draw_world  # noqa: E402
 
 FOLLOW_SCENARIOS = ("outdoor_walk", "outdoor_run", "outdoor_postures")
@@ -70,12 +71,11 @@ def one_run(job: tuple[str, str, int, str, str]) -> Run:
 
 
 def one_follow(job: tuple[str, str, int, str]) -> tuple[str, int, float, float]:
-    """(scenario, seed, set-point RMSE m, minimum range m) of one closed-loop run."""
+    """(scenario, seed, set-point RMSE m, minimum optical-axis distance m) of one
+    closed-loop run (`follow_metrics`' set-point RMSE; its minimum range is Euclidean)."""
     config, scenario, seed, kind = job
     run = simulate_follow(load_config(config_path(config)), scenario, estimator=kind, seed=seed)
-    d = run.true_distance_m
-    setpoint = run.setpoint_m
-    return scenario, seed, float(np.sqrt(np.nanmean((d - setpoint) ** 2))), float(np.nanmin(d))
+    return scenario, seed, follow_metrics(run).setpoint_rmse_m, float(np.min(run.true_distance_m))
 
 
 def cells(
@@ -110,7 +110,14 @@ def report(runs: list[Run], follow: list[tuple[str, int, float, float]], head: l
         lines += [
             "## Closed loop, follow tuning seeds 4-7",
             "",
-            table(["scenario", "set-point RMSE [m] (rms over seeds)", "min range [m]"], rows),
+            table(
+                [
+                    "scenario",
+                    "set-point RMSE [m] (rms over seeds)",
+                    "min distance [m] (optical axis)",
+                ],
+                rows,
+            ),
             "",
         ]
     return "\n".join(lines)

@@ -31,6 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
+from cbgraph.config import load_config
+from cbgraph.paths import config_path
 from estimators.base import Estimator
 from estimators.config import (
     ConsiderConfig,
@@ -342,9 +344,6 @@ def main(argv: list[str] | None = None) -> int:
                 )
     # What ships: default.yaml's estimator section as it is (the scale with its lasting
     # teaching error, the consider analysis, the gate and the keypoint check), at a 1 s lag.
-    from cbgraph.config import load_config
-    from cbgraph.paths import config_path
-
     shipped = load_config(config_path("default")).estimator
     for kind in ("ekf", "smoother"):
         configs.append(
