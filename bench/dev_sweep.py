@@ -4,7 +4,8 @@ x every overshoot family x person scales 0.85-1.12, default.yaml's calibrated `s
 more development seeds and without the rows that do not depend on the config (the single
 sources, the paper baseline): the online RMSE, NEES and share within 2 sigma per scenario,
 range band and family, then the closed loop on the follow tuning seeds 4-7 (set-point RMSE
-and worst minimum range, as `bench/follow.py --first-seed 4`).
+and worst minimum optical-axis distance; `bench/follow.py --first-seed 4` reports the
+Euclidean range).
 
     PYTHONPATH=. python bench/dev_sweep.py --config bench/configs/consider.yaml --seeds 10
     PYTHONPATH=. python bench/dev_sweep.py --config default --estimator ekf
