@@ -82,6 +82,11 @@ class DepthNoiseConfig:
         its uncertainty, `overshoot_sigma_per_m` * (Z - start), is added in quadrature to
         the sigma, the model's or the measurement's own (a per-frame sigma from the samples'
         spread cannot see a bias common to all of them).
+    correlation_s (0: white): the correlation time (s) of the error the sensor model's sigma
+        stands for, the common-mode ("wavy") error all samples of a frame share. The
+        estimate weights each reading as before; with `consider.enabled` the reported
+        variance carries this error as a first-order Gauss-Markov process
+        (`estimators.consider`), which thirty frames a second do not average away.
     """
 
     kind: Literal["paper", "d435i"] = "paper"
@@ -92,6 +97,12 @@ class DepthNoiseConfig:
     floor_m: float = bounded(0.02, gt=0, le=100)
     overshoot_start_m: float = bounded(4.0, ge=0, le=100)
     overshoot_sigma_per_m: float = bounded(0.0, ge=0, le=10)
+    correlation_s: float = bounded(0.0, ge=0, le=60)
+
+    def __post_init__(self) -> None:
+        tau = self.correlation_s
+        if not (math.isfinite(tau) and tau >= 0):
+            raise ValueError(f"depth_noise.correlation_s must be a number >= 0, got {tau}")
 
 
 @dataclass(frozen=True)
@@ -359,7 +370,9 @@ class ConsiderConfig:
         `scale.initial_sigma`, unless `scale.enabled` estimates it) and the depth's overshoot
         (sigma `depth_noise.overshoot_sigma_per_m` per metre past its start, unless
         `depth_bias.enabled` estimates it) as errors common to every frame of a track, not
-        new ones each frame. The estimate itself does not change. EKF: needs
+        new ones each frame, and the depth's common-mode error as one lasting
+        `depth_noise.correlation_s` (where that is > 0). The estimate itself does not
+        change. EKF: needs
         `ekf.variant: keypoint_measurement`.
     """
 

@@ -8,20 +8,27 @@ Both estimators weight their readings as if each frame's error were new. Two err
   each by 6%; a keypoint row's sensitivity is -kp);
 - the depth camera's overshoot past `depth_noise.overshoot_start_m` (`c[1]` = b, m per
   metre past the start, sigma = `depth_noise.overshoot_sigma_per_m`; a depth row's
-  sensitivity is (p - start)+).
+  sensitivity is (p - start)+);
+- the depth camera's common-mode ("wavy") error (`c[2]` = u, in units of the stereo RMS
+  error `estimators.noise.wavy_sigma_m`, a depth row's sensitivity; on with
+  `depth_noise.correlation_s` > 0): the error all samples along the line share in a
+  frame, which does not average along the line (the front end's per-frame sigma keeps it
+  whole) and lasts as long as the surface the line sees, so u is a first-order Gauss-Markov
+  process, u_k = phi u_k-1 + w, phi = exp(-dt / correlation_s), Var u = 1.
 
 Thirty frames a second average a white error away, not these, so the filter's own P
 promises far less than it delivers at range (NEES 5-10 past 4 m, bench/results/held_out.md).
 `ConsiderCovariance` carries the true covariance of the estimate's error x^ - x under that
 model, for the gains the estimator actually uses (computed here from the estimator's own
 P^- and R, frozen components included): with A = I - K h^T and a reading z = h^T x + m^T c
-+ v, Var v = R_w (the reading's white part),
++ v, Var v = R_w (the reading's white part), Phi = diag(1, 1, phi) over one step,
 
-    prediction   P_ee <- F P_ee F^T + Q,   P_ec <- F P_ec
+    prediction   P_ee <- F P_ee F^T + Q,   P_ec <- F P_ec Phi
     reading      P_ee <- A P_ee A^T + A P_ec m K^T + K m^T P_ce A^T + K (m^T P_cc m + R_w) K^T
                  P_ec <- A P_ec + K m^T P_cc
 
-(c is constant over a track: the person and the camera do not change). The estimate itself
+(delta and b are constant over a track: the person and the camera do not change; P_cc is
+diagonal and constant, u being stationary). The estimate itself
 is unchanged: this is what the estimator reports as `variance_m2`; its gates keep its own P.
 A component the state estimates (`scale.enabled`, `depth_bias.enabled`) is not considered:
 the state carries it. Tests: `tests/estimators/test_consider.py` (against a Monte Carlo of
@@ -36,18 +43,21 @@ from typing import NamedTuple
 import numpy as np
 
 from estimators.config import EstimatorConfig
+from estimators.noise import wavy_sigma_m
 from estimators.state import FloatMatrix, FloatVector, Matrix, Vector, gain_floats
 
 __all__ = [
     "DELTA",
     "DIFFUSE_M2",
     "OVERSHOOT",
+    "WAVY",
     "ConsiderCovariance",
     "ConsiderRow",
     "considered_sigmas",
 ]
 
-DELTA, OVERSHOOT = 0, 1  # the indices of the considered errors in c
+DELTA, OVERSHOOT, WAVY = 0, 1, 2  # the indices of the considered errors in c
+N_CONSIDERED = 3
 # The variance that stands for "no prior" on the distance at a track's start, m^2 (the
 # smoother's first frame has no prior on p: its readings alone set it).
 DIFFUSE_M2 = 1e6
@@ -70,32 +80,42 @@ class ConsiderRow(NamedTuple):
     h_error: Vector | FloatVector | None = None
 
 
-def considered_sigmas(config: EstimatorConfig) -> tuple[float, float]:
-    """(sigma of delta, sigma of b) for `config`; 0 for one the state estimates or the
-    config switches off (`consider.enabled` false: both 0)."""
+def considered_sigmas(config: EstimatorConfig) -> tuple[float, float, float]:
+    """(sigma of delta, sigma of b, sigma of u) for `config`; 0 for one the state estimates
+    or the config switches off (`consider.enabled` false: all 0; u, in units of the sensor's
+    sigma, is 1 with `depth_noise.correlation_s` > 0)."""
     if not config.consider.enabled:
-        return 0.0, 0.0
+        return 0.0, 0.0, 0.0
     delta = 0.0 if config.scale.enabled else config.scale.initial_sigma
     overshoot = 0.0 if config.depth_bias.enabled else config.depth_noise.overshoot_sigma_per_m
-    return delta, overshoot
+    wavy = 1.0 if config.depth_noise.correlation_s > 0 else 0.0
+    return delta, overshoot, wavy
 
 
 class ConsiderCovariance:
     """Cov(x^ - x) and Cov(x^ - x, c) of one track, for a state of `dim` components.
 
-    `sigmas`: the considered errors' standard deviations (`considered_sigmas`). Call
-    `start` when the estimator (re)starts a track, `predict` for each motion step and
-    `correct` for each reading it applies, in its order.
+    `sigmas`: the considered errors' standard deviations (`considered_sigmas`);
+    `correlation_s`: u's correlation time (s; `depth_noise.correlation_s`, used where u's
+    sigma is > 0). Call `start` when the estimator (re)starts a track, `predict` for each
+    motion step and `correct` for each reading it applies, in its order.
     """
 
-    def __init__(self, dim: int, sigmas: tuple[float, float]) -> None:
+    def __init__(
+        self, dim: int, sigmas: tuple[float, float, float], correlation_s: float = 0.0
+    ) -> None:
+        if sigmas[WAVY] > 0 and not correlation_s > 0:
+            raise ValueError(
+                f"a considered wavy error needs correlation_s > 0, got {correlation_s}"
+            )
         self.dim = dim
         self.sigmas = sigmas
-        self._var_c = [sigmas[0] * sigmas[0], sigmas[1] * sigmas[1]]  # P_cc (diagonal)
+        self.correlation_s = correlation_s
+        self._var_c = [sigma * sigma for sigma in sigmas]  # P_cc (diagonal)
         # On Python floats, as `state.correct_floats`: a few entries, where numpy's per-call
         # cost would exceed the EKF's whole update.
         self._E: FloatMatrix = [[0.0] * dim for _ in range(dim)]  # P_ee
-        self._C: FloatMatrix = [[0.0, 0.0] for _ in range(dim)]  # P_ec
+        self._C: FloatMatrix = [[0.0] * N_CONSIDERED for _ in range(dim)]  # P_ec
 
     @property
     def active(self) -> bool:
@@ -125,15 +145,17 @@ class ConsiderCovariance:
         E[index][index] = variance
         self._E = E
         C = [row[:] for row in self._C]
-        C[index] = [0.0, 0.0]
+        C[index] = [0.0] * N_CONSIDERED
         self._C = C
 
     @property
     def shared_m2(self) -> float:
         """The part of `variance_m2` that the shared errors make: with e = w + D c (w
-        independent of c), Cov(e, c) = D P_cc, so (D P_cc D^T)_pp = sum_c P_ec[p, c]^2 / var_c."""
+        independent of c), Cov(e, c) = D P_cc, so (D P_cc D^T)_pp = sum_c P_ec[p, c]^2 / var_c.
+        The wavy error counts as shared: it lasts about as long as a smoother's lag."""
         row = self._C[0]
-        return sum(row[c] * row[c] / self._var_c[c] for c in (0, 1) if self._var_c[c] > 0.0)
+        var_c = self._var_c
+        return sum(row[c] * row[c] / var_c[c] for c in range(N_CONSIDERED) if var_c[c] > 0.0)
 
     def explained_m2(self, index: int) -> float:
         """The part of `variance_m2` that state component `index`'s error explains,
@@ -152,18 +174,26 @@ class ConsiderCovariance:
         reading of sensitivity `m0` to c (None: a prior that shares no error with c)."""
         n = self.dim
         self._E = [[float(P0[i][j]) for j in range(n)] for i in range(n)]
-        self._C = [[0.0, 0.0] for _ in range(n)]
+        self._C = [[0.0] * N_CONSIDERED for _ in range(n)]
         if m0 is not None:
-            cross = [self._var_c[0] * float(m0[0]), self._var_c[1] * float(m0[1])]
+            cross = [self._var_c[c] * float(m0[c]) for c in range(N_CONSIDERED)]
             self._C[0] = cross  # Cov(m0^T c, c)
-            self._E[0][0] += float(m0[0]) * cross[0] + float(m0[1]) * cross[1]
+            self._E[0][0] += sum([float(m0[c]) * cross[c] for c in range(N_CONSIDERED)])
 
-    def predict(self, F: Matrix | FloatMatrix, Q: Matrix | FloatMatrix) -> None:
-        """One motion step x_k = F x_{k-1} + u + w, Var w = Q (u known)."""
+    def persistence(self, dt_s: float) -> float:
+        """phi = exp(-dt / correlation_s): how much of u lasts over `dt_s` seconds (1 while
+        u is not considered, where its column stays 0)."""
+        if self._var_c[WAVY] <= 0.0:
+            return 1.0
+        return math.exp(-max(dt_s, 0.0) / self.correlation_s)
+
+    def predict(self, F: Matrix | FloatMatrix, Q: Matrix | FloatMatrix, dt_s: float) -> None:
+        """One motion step x_k = F x_{k-1} + u + w, Var w = Q (u known), over `dt_s` s."""
         n = self.dim
         F_ = F.tolist() if isinstance(F, np.ndarray) else F
         Q_ = Q.tolist() if isinstance(Q, np.ndarray) else Q
         E, C = self._E, self._C
+        phi = self.persistence(dt_s)
         if n == 2:  # [p, v]: written out (the generic sums cost 10x)
             (f00, f01), (f10, f11) = F_
             (e00, e01), (_, e11) = E
@@ -174,10 +204,10 @@ class ConsiderCovariance:
                 [a00 * f00 + a01 * f01 + Q_[0][0], p01],
                 [p01, a10 * f10 + a11 * f11 + Q_[1][1]],
             ]
-            (c00, c01), (c10, c11) = C
+            (c00, c01, c02), (c10, c11, c12) = C
             self._C = [
-                [f00 * c00 + f01 * c10, f00 * c01 + f01 * c11],
-                [f10 * c00 + f11 * c10, f10 * c01 + f11 * c11],
+                [f00 * c00 + f01 * c10, f00 * c01 + f01 * c11, (f00 * c02 + f01 * c12) * phi],
+                [f10 * c00 + f11 * c10, f10 * c01 + f11 * c11, (f10 * c02 + f11 * c12) * phi],
             ]
             return
         FE = [[sum([Fi[k] * E[k][j] for k in range(n)]) for j in range(n)] for Fi in F_]
@@ -185,7 +215,11 @@ class ConsiderCovariance:
             [sum([FE[i][k] * F_[j][k] for k in range(n)]) + Q_[i][j] for j in range(n)]
             for i in range(n)
         ]
-        self._C = [[sum([Fi[k] * C[k][c] for k in range(n)]) for c in (0, 1)] for Fi in F_]
+        keep = (1.0, 1.0, phi)
+        self._C = [
+            [sum([Fi[k] * C[k][c] for k in range(n)]) * keep[c] for c in range(N_CONSIDERED)]
+            for Fi in F_
+        ]
 
     def correct(
         self,
@@ -206,32 +240,33 @@ class ConsiderCovariance:
         reading of the frame."""
         n = self.dim
         P = P_filter.tolist() if isinstance(P_filter, np.ndarray) else P_filter
-        m0, m1 = float(m[0]), float(m[1])
+        m_ = [float(value) for value in m]
         if n == 2 and h[0] == 1.0 and h[1] == 0.0 and frozen is None and h_error is None:
-            return self._correct_p(P, R_filter, R_white, m0, m1)
+            return self._correct_p(P, R_filter, R_white, m_)
         h_ = [float(value) for value in h]
         nz, _, _, K = gain_floats(P, h_, R_filter, frozen)
         he = h_ if h_error is None else [float(value) for value in h_error]
         nz_e = nz if h_error is None else [k for k in range(n) if he[k] != 0.0]
         E, C, var_c = self._E, self._C, self._var_c
+        cs = range(N_CONSIDERED)
         # Pm = P_ec m = Cov(x^ - x, m^T c); v = A Pm with A = I - K h_error^T.
-        Pm = [Ci[0] * m0 + Ci[1] * m1 for Ci in C]
+        Pm = [sum([Ci[c] * m_[c] for c in cs]) for Ci in C]
         hPm = sum([he[k] * Pm[k] for k in nz_e])
         v = [Pm[i] - K[i] * hPm for i in range(n)]
-        q = var_c[0] * m0 * m0 + var_c[1] * m1 * m1 + R_white
+        gain_c = [var_c[c] * m_[c] for c in cs]  # P_cc m
+        q = sum([gain_c[c] * m_[c] for c in cs]) + R_white
         AEA = _sandwich(E, he, nz_e, K)
         self._E = [
             [AEA[i][j] + v[i] * K[j] + K[i] * v[j] + q * K[i] * K[j] for j in range(n)]
             for i in range(n)
         ]
-        hC = [sum([he[k] * C[k][c] for k in nz_e]) for c in (0, 1)]
-        gain_c = [var_c[0] * m0, var_c[1] * m1]  # P_cc m
-        self._C = [[C[i][c] - K[i] * hC[c] + K[i] * gain_c[c] for c in (0, 1)] for i in range(n)]
+        hC = [sum([he[k] * C[k][c] for k in nz_e]) for c in cs]
+        self._C = [[C[i][c] - K[i] * hC[c] + K[i] * gain_c[c] for c in cs] for i in range(n)]
         APA = _sandwich(P, h_, nz, K)
         return [[APA[i][j] + R_filter * K[i] * K[j] for j in range(n)] for i in range(n)]
 
     def _correct_p(
-        self, P: FloatMatrix, R_filter: float, R_white: float, m0: float, m1: float
+        self, P: FloatMatrix, R_filter: float, R_white: float, m: FloatVector
     ) -> FloatMatrix:
         """`correct` for a reading of p on the [p, v] state, written out (A = [[1 - k0, 0],
         [-k1, 1]])."""
@@ -240,19 +275,25 @@ class ConsiderCovariance:
         k0, k1 = P00 / S, P01 / S
         a = 1.0 - k0
         (e00, e01), (_, e11) = self._E
-        (c00, c01), (c10, c11) = self._C
-        g0, g1 = self._var_c[0] * m0, self._var_c[1] * m1  # P_cc m
-        pm0, pm1 = c00 * m0 + c01 * m1, c10 * m0 + c11 * m1  # P_ec m
+        C0, C1 = self._C
+        var_c = self._var_c
+        g0, g1, g2 = var_c[0] * m[0], var_c[1] * m[1], var_c[2] * m[2]  # P_cc m
+        pm0 = C0[0] * m[0] + C0[1] * m[1] + C0[2] * m[2]  # P_ec m
+        pm1 = C1[0] * m[0] + C1[1] * m[1] + C1[2] * m[2]
         v0, v1 = a * pm0, pm1 - k1 * pm0  # A P_ec m
-        q = g0 * m0 + g1 * m1 + R_white
+        q = g0 * m[0] + g1 * m[1] + g2 * m[2] + R_white
         E01 = a * (e01 - k1 * e00) + v0 * k1 + k0 * v1 + q * k0 * k1
         self._E = [
             [a * a * e00 + 2.0 * v0 * k0 + q * k0 * k0, E01],
             [E01, e11 - 2.0 * k1 * e01 + k1 * k1 * e00 + 2.0 * v1 * k1 + q * k1 * k1],
         ]
         self._C = [
-            [a * c00 + k0 * g0, a * c01 + k0 * g1],
-            [c10 - k1 * c00 + k1 * g0, c11 - k1 * c01 + k1 * g1],
+            [a * C0[0] + k0 * g0, a * C0[1] + k0 * g1, a * C0[2] + k0 * g2],
+            [
+                C1[0] - k1 * C0[0] + k1 * g0,
+                C1[1] - k1 * C0[1] + k1 * g1,
+                C1[2] - k1 * C0[2] + k1 * g2,
+            ],
         ]
         P01_new = a * (P01 - k1 * P00) + R_filter * k0 * k1
         return [
@@ -285,8 +326,9 @@ class ConsiderCovariance:
     ) -> ConsiderRow:
         """A depth reading `depth_m` of sigma `sigma_m` (the overshoot's included) applied
         with variance `R_filter`, linearised at distance `p_m`."""
-        R_white = self.depth_white_variance(config, depth_m, sigma_m, R_filter)
-        return ConsiderRow(h, R_filter, R_white, self.depth_sensitivity(config, p_m))
+        m = self.depth_sensitivity(config, p_m, depth_m, sigma_m)
+        R_white = self.depth_white_variance(config, depth_m, sigma_m, R_filter, m[WAVY])
+        return ConsiderRow(h, R_filter, R_white, m)
 
     def keypoint_row(
         self, h: Vector | FloatVector, R_filter: float, keypoint_m: float
@@ -294,28 +336,51 @@ class ConsiderCovariance:
         """A keypoint reading `keypoint_m` applied with row `h` and variance `R_filter`."""
         return ConsiderRow(h, R_filter, R_filter, self.keypoint_sensitivity(keypoint_m))
 
-    def depth_sensitivity(self, config: EstimatorConfig, p_m: float) -> FloatVector:
-        """m of a depth reading at distance `p_m`: (p - start)+ on b (c = [delta, b])."""
-        return [0.0, max(p_m - config.depth_noise.overshoot_start_m, 0.0)]
+    def depth_sensitivity(
+        self,
+        config: EstimatorConfig,
+        p_m: float,
+        depth_m: float | None = None,
+        sigma_m: float | None = None,
+    ) -> FloatVector:
+        """m of a depth reading `depth_m` of sigma `sigma_m` at distance `p_m` (c = [delta,
+        b, u]): (p - start)+ on b; on u the wavy error's sigma at `depth_m`
+        (`estimators.noise.wavy_sigma_m`, at most `sigma_m`; `depth_m` None: at `p_m`),
+        where u is considered."""
+        start = config.depth_noise.overshoot_start_m
+        wavy = 0.0
+        if self._var_c[WAVY] > 0.0:
+            at_m = p_m if depth_m is None else depth_m
+            wavy = wavy_sigma_m(config.depth_noise, at_m)
+            if sigma_m is not None:
+                wavy = min(wavy, sigma_m)
+        return [0.0, max(p_m - start, 0.0), wavy]
 
     def keypoint_sensitivity(self, keypoint_m: float) -> FloatVector:
         """m of a keypoint reading `keypoint_m`: -kp on delta (kp = p / (1 + delta))."""
-        return [-keypoint_m, 0.0]
+        return [-keypoint_m, 0.0, 0.0]
 
     def depth_white_variance(
-        self, config: EstimatorConfig, depth_m: float, sigma_m: float, R_filter: float
+        self,
+        config: EstimatorConfig,
+        depth_m: float,
+        sigma_m: float,
+        R_filter: float,
+        wavy_sigma_m: float = 0.0,
     ) -> float:
         """The white part of a depth reading given `R_filter` (its sigma `sigma_m` with the
-        overshoot's added in quadrature, then any robust weight): the overshoot's part, now
-        considered, taken out in the same proportion."""
-        if self.sigmas[OVERSHOOT] <= 0 or config.depth_bias.enabled:
+        overshoot's added in quadrature, then any robust weight): the considered parts (the
+        overshoot's, and the wavy error's `wavy_sigma_m`) taken out in the same proportion."""
+        shared_var = wavy_sigma_m * wavy_sigma_m
+        if self.sigmas[OVERSHOOT] > 0 and not config.depth_bias.enabled:
+            past = max(depth_m - config.depth_noise.overshoot_start_m, 0.0)
+            shared_var += (config.depth_noise.overshoot_sigma_per_m * past) ** 2
+        if shared_var <= 0.0:
             return R_filter
-        past = max(depth_m - config.depth_noise.overshoot_start_m, 0.0)
-        overshoot_var = (config.depth_noise.overshoot_sigma_per_m * past) ** 2
         total = sigma_m * sigma_m
-        if not total > overshoot_var:
+        if not total > 0.0:
             return R_filter
-        return R_filter * (1.0 - overshoot_var / total)
+        return R_filter * max(1.0 - shared_var / total, 0.0)
 
 
 def _sandwich(M: FloatMatrix, h: FloatVector, nz: list[int], K: FloatVector) -> FloatMatrix:

@@ -162,7 +162,9 @@ class PaperEkf:
         self._layout = StateLayout.of(config)
         self._joint_filter = self._layout.dim > 2
         # The reported variance with the errors every frame shares (`consider.enabled`).
-        self._consider = ConsiderCovariance(self._layout.dim, considered_sigmas(config))
+        self._consider = ConsiderCovariance(
+            self._layout.dim, considered_sigmas(config), config.depth_noise.correlation_s
+        )
         self._joint: tuple[FloatVector, FloatMatrix] | None = None  # lists: see predict_floats
         self._state: _State | None = None
         self._previous_keypoint_m: float | None = None
@@ -315,7 +317,10 @@ class PaperEkf:
         if r.depth_m is not None and r.depth_sigma_m is not None:
             s = _State(r.depth_m, 0.0, P0_pp, 0.0, P0_vv)
             if consider.active:
-                consider.start(_matrix(s), consider.depth_sensitivity(self.config, r.depth_m))
+                consider.start(
+                    _matrix(s),
+                    consider.depth_sensitivity(self.config, r.depth_m, r.depth_m, r.depth_sigma_m),
+                )
             # Seed the gate's history (the paper gate needs the previous reading); with the
             # state set from this reading the innovation is 0, so every gate accepts it.
             self._gate.accept(t_ns, r.depth_m, 0.0, P0_pp + _square(r.depth_sigma_m))
@@ -346,7 +351,7 @@ class PaperEkf:
         consider = self._consider
         if consider.active:  # keypoint_measurement: the constant-velocity prediction
             q_p, q_v = self._q(dt_s)
-            consider.predict([[1.0, dt_s], [0.0, 1.0]], [[q_p, 0.0], [0.0, q_v]])
+            consider.predict([[1.0, dt_s], [0.0, 1.0]], [[q_p, 0.0], [0.0, q_v]], dt_s)
 
         depth_used = depth_gated = False
         if r.depth_m is not None and r.depth_sigma_m is not None:
@@ -492,7 +497,9 @@ class PaperEkf:
                 x0, P0 = layout.prior(r.depth_m, P0_pp, P0_vv, prior_s, var_b=var_b)
                 x, P = x0.tolist(), P0.tolist()
                 if self._consider.active:
-                    m0 = self._consider.depth_sensitivity(self.config, r.depth_m)
+                    m0 = self._consider.depth_sensitivity(
+                        self.config, r.depth_m, r.depth_m, r.depth_sigma_m
+                    )
                     self._consider.start(P0, m0)
                 self._gate.accept(t_ns, r.depth_m, 0.0, P0_pp + _square(r.depth_sigma_m))
                 depth_used = True
@@ -531,7 +538,7 @@ class PaperEkf:
             F, Q, u = layout.step_floats(dt_s, Q_pv, travel_m, rw * rw * dt_s, bias=bias)
             x, P = predict_floats(x_prev, P_prev, F, Q, u)
             if self._consider.active:
-                self._consider.predict(F, Q)
+                self._consider.predict(F, Q, dt_s)
             if r.depth_m is not None and r.depth_sigma_m is not None:
                 R = _square(r.depth_sigma_m)
                 # h(x) = p (+ b (p - start)+) linearised at the prediction.

@@ -9,7 +9,7 @@ import math
 
 from estimators.config import DepthNoiseConfig, KeypointNoiseConfig
 
-__all__ = ["depth_sigma_m", "keypoint_sigma_m", "with_overshoot_sigma_m"]
+__all__ = ["depth_sigma_m", "keypoint_sigma_m", "wavy_sigma_m", "with_overshoot_sigma_m"]
 
 
 def depth_sigma_m(config: DepthNoiseConfig, depth_m: float, given_sigma_m: float | None) -> float:
@@ -18,9 +18,17 @@ def depth_sigma_m(config: DepthNoiseConfig, depth_m: float, given_sigma_m: float
         return given_sigma_m
     if config.kind == "paper":
         return math.sqrt(config.paper_variance_m2)
-    # Stereo depth RMS error: dZ = Z^2 * subpixel / (fx * B) (Intel's D4xx depth RMS formula).
-    stereo_m = depth_m * depth_m * config.subpixel_px / (config.fx_px * config.baseline_m)
-    return stereo_m + config.floor_m
+    return wavy_sigma_m(config, depth_m) + config.floor_m
+
+
+def wavy_sigma_m(config: DepthNoiseConfig, depth_m: float) -> float:
+    """Standard deviation of the error all samples of one frame share at `depth_m` metres
+    (the common-mode "wavy" error, `correlation_s`): the stereo RMS error dZ = Z^2 *
+    subpixel / (fx * B) (Intel's D4xx depth RMS formula, a plane fit's residual: the wavy
+    pattern itself), without the model's floor; the paper's constant sigma for `paper`."""
+    if config.kind == "paper":
+        return math.sqrt(config.paper_variance_m2)
+    return depth_m * depth_m * config.subpixel_px / (config.fx_px * config.baseline_m)
 
 
 def with_overshoot_sigma_m(config: DepthNoiseConfig, depth_m: float, sigma_m: float) -> float:

@@ -6,6 +6,8 @@
 #   python bench/follow.py --first-seed 4 --config bench/configs/consider.yaml
 extends: default
 estimator:
+  depth_noise:
+    correlation_s: 0.0   # as measured: before default.yaml's 1 s
   scale:
     enabled: false       # as measured: before the scale was on in default.yaml
   consider:

@@ -5,6 +5,8 @@
 #   python bench/follow.py --first-seed 4 --config bench/configs/consider_scale.yaml
 extends: default
 estimator:
+  depth_noise:
+    correlation_s: 0.0   # as measured: before default.yaml's 1 s
   scale:
     enabled: true
     teach_correlation_s: 0.0   # as measured: before default.yaml's 1 s

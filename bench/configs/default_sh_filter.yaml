@@ -3,6 +3,8 @@
 #   python bench/held_out.py --development --config bench/configs/default_sh_filter.yaml
 extends: default
 estimator:
+  depth_noise:
+    correlation_s: 0.0   # as measured: before default.yaml's 1 s
   scale:
     enabled: false       # as measured: before the scale was on in default.yaml
   keypoint_derivative:

@@ -6,5 +6,7 @@ frontend:
   depth:
     sigma: mixture
 estimator:
+  depth_noise:
+    correlation_s: 0.0   # as measured: before default.yaml's 1 s
   scale:
     enabled: false       # as measured: before the scale was on in default.yaml

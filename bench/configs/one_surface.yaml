@@ -6,6 +6,8 @@ frontend:
   depth:
     second_surface: false
 estimator:
+  depth_noise:
+    correlation_s: 0.0   # as measured: before default.yaml's 1 s
   scale:
     enabled: false       # as measured: before the scale was on in default.yaml
   consider:

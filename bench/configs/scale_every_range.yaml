@@ -3,6 +3,8 @@
 #   python bench/held_out.py --development --config bench/configs/scale_every_range.yaml
 extends: default
 estimator:
+  depth_noise:
+    correlation_s: 0.0   # as measured: before default.yaml's 1 s
   consider:
     enabled: false       # as measured (bench/results/development/): before the consider analysis
   scale:

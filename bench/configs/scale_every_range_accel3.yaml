@@ -4,6 +4,8 @@
 #   python bench/follow.py --first-seed 4 --config bench/configs/scale_every_range_accel3.yaml
 extends: default
 estimator:
+  depth_noise:
+    correlation_s: 0.0   # as measured: before default.yaml's 1 s
   consider:
     enabled: false       # as measured (bench/results/development/): before the consider analysis
   scale:

@@ -46,6 +46,13 @@ estimator:
     # from 13-26 to 9-14).
     overshoot_start_m: 4.0
     overshoot_sigma_per_m: 0.1
+    # The stereo RMS error is a wavy pattern that every sample of a frame shares and that
+    # lasts as long as the surface the line sees: about a gait cycle, the same rule as
+    # scale.teach_correlation_s. The estimate is unchanged; the consider analysis carries
+    # it in the reported variance as a lasting error (docs/variance.md). Development seeds
+    # 0-9 (bench/dev_sweep.py): smoother NEES 1.04 / 0.90 / 1.91 / 1.19 / 1.35 / 1.68 ->
+    # 0.90 / 0.78 / 1.58 / 1.04 / 1.19 / 1.48.
+    correlation_s: 1.0
   keypoint_noise:
     kind: proportional
     relative: 0.06

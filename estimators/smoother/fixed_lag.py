@@ -183,7 +183,9 @@ class FixedLagSmoother:
         self._window = Window(self.stats)
         self._covariances = WindowCovariances(self._layout.unit_p)
         # The reported variance with the errors every frame shares (`consider.enabled`).
-        self._consider = ConsiderCovariance(self._layout.dim, considered_sigmas(config))
+        self._consider = ConsiderCovariance(
+            self._layout.dim, considered_sigmas(config), config.depth_noise.correlation_s
+        )
         self._consider_rows: list[ConsiderRow] = []  # this frame's readings, as applied
         self._consider_tag = (1.0, 0.0)  # the newest frame's `Frame.consider`
         self._key = -1
@@ -492,7 +494,7 @@ class FixedLagSmoother:
         # frame enters the window with its split) and goes back to the prediction when the
         # solve fails.
         if self._consider.active:
-            self._consider.predict(step.F, step.Q)
+            self._consider.predict(step.F, step.Q, dt_s)
         predicted_consider = self._consider.snapshot()
         result = self._try_frame(t_ns, t_s, dt_s, step, r, x_pred, P_pred, accept_depth, P_pred)
         if result is None:
@@ -578,7 +580,7 @@ class FixedLagSmoother:
         step = self._motion(dt_s)
         self._x, self._P = predict(self._x, self._P, step)
         if self._consider.active:
-            self._consider.predict(step.F, step.Q)
+            self._consider.predict(step.F, step.Q, dt_s)
         self._t_s, self._t_ns = t_s, t_ns
         return self._estimate(t_ns, False, False, False, None)
 

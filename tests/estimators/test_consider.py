@@ -29,22 +29,29 @@ from estimators.config import (
 )
 from estimators.consider import ConsiderCovariance, considered_sigmas
 from estimators.ekf import PaperEkf
+from estimators.noise import wavy_sigma_m
 from estimators.records import Estimate, Measurement
 from estimators.registry import create
 from estimators.smoother import FixedLagSmoother
 from estimators.state import Step
 
 Array = NDArray[np.float64]
-SIGMAS = (0.1, 0.1)  # delta, b
+SIGMAS = (0.1, 0.1, 0.0)  # delta, b, u (the depth's wavy error: off)
+WAVY_SIGMAS = (0.1, 0.1, 1.0)
 
 
-def augmented_predict(P_aug: Array, F: Array, Q: Array) -> Array:
-    """[e; c] over one motion step: e <- F e - w, c <- c."""
+def augmented_predict(P_aug: Array, F: Array, Q: Array, phi: float = 1.0) -> Array:
+    """[e; c] over one motion step: e <- F e - w, c <- Phi c + n with Phi = diag(1, 1, phi)
+    and Var n = diag(0, 0, 1 - phi^2) (u stationary with unit variance; its entry is 0 when u
+    is not considered)."""
     d = F.shape[0]
-    M = np.eye(d + 2)
+    M = np.eye(d + 3)
     M[:d, :d] = F
+    M[-1, -1] = phi
     out = M @ P_aug @ M.T
     out[:d, :d] += Q
+    if P_aug[-1, -1] > 0:
+        out[-1, -1] += 1.0 - phi * phi
     return out
 
 
@@ -52,7 +59,7 @@ def augmented_correct(P_aug: Array, K: Array, h: Array, m: Array, R_white: float
     """[e; c] over one reading z = h^T x + m^T c + v with the gain K: e <- (I - K h^T) e +
     K m^T c + K v."""
     d = K.shape[0]
-    M = np.eye(d + 2)
+    M = np.eye(d + 3)
     M[:d, :d] -= np.outer(K, h)
     M[:d, d:] = np.outer(K, m)
     out = M @ P_aug @ M.T
@@ -60,24 +67,31 @@ def augmented_correct(P_aug: Array, K: Array, h: Array, m: Array, R_white: float
     return out
 
 
+@pytest.mark.parametrize("wavy", [False, True])
 @pytest.mark.parametrize("dim", [2, 3, 4])
-def test_the_recursion_is_the_augmented_linear_system(dim: int) -> None:
+def test_the_recursion_is_the_augmented_linear_system(dim: int, wavy: bool) -> None:
     """Random steps and readings (rows of p alone and general rows, a frozen component):
     P_ee and P_ec equal the joint covariance of [e; c] propagated as one linear system, and
-    the returned covariance is the estimator's own (Joseph form with its gain)."""
+    the returned covariance is the estimator's own (Joseph form with its gain). With the
+    wavy error u (a Gauss-Markov process, correlation time 0.5 s, steps of 0.1 s: phi =
+    e^-0.2) c is no longer constant."""
     rng = np.random.default_rng(dim)
-    consider = ConsiderCovariance(dim, SIGMAS)
+    sigmas = WAVY_SIGMAS if wavy else SIGMAS
+    consider = ConsiderCovariance(dim, sigmas, 0.5 if wavy else 0.0)
+    dt_s = 0.1
+    phi = math.exp(-dt_s / 0.5) if wavy else 1.0
+    assert consider.persistence(dt_s) == pytest.approx(phi, rel=1e-15)
     A0 = rng.normal(size=(dim, dim))
     P0 = A0 @ A0.T + np.eye(dim)
-    m0 = rng.normal(size=2)
+    m0 = rng.normal(size=3)
     consider.start(P0, m0)
-    P_aug = np.zeros((dim + 2, dim + 2))
+    P_aug = np.zeros((dim + 3, dim + 3))
     P_aug[:dim, :dim] = P0
-    P_aug[dim:, dim:] = np.diag(np.square(SIGMAS))
+    P_aug[dim:, dim:] = np.diag(np.square(sigmas))
     # Started at a reading of sensitivity m0: e_p = m0^T c + (white, in P0).
     e_p = np.zeros(dim)
     e_p[0] = 1.0
-    M = np.eye(dim + 2)
+    M = np.eye(dim + 3)
     M[:dim, dim:] = np.outer(e_p, m0)
     P_aug = M @ P_aug @ M.T
     P_filter = P0.copy()
@@ -85,8 +99,8 @@ def test_the_recursion_is_the_augmented_linear_system(dim: int) -> None:
         F = np.eye(dim) + 0.1 * rng.normal(size=(dim, dim))
         B = rng.normal(size=(dim, dim))
         Q = 0.01 * (B @ B.T)
-        consider.predict(F, Q)
-        P_aug = augmented_predict(P_aug, F, Q)
+        consider.predict(F, Q, dt_s)
+        P_aug = augmented_predict(P_aug, F, Q, phi)
         P_filter = F @ P_filter @ F.T + Q
         for kind in ("p", "general", "error row"):
             general = kind == "general"
@@ -97,15 +111,13 @@ def test_the_recursion_is_the_augmented_linear_system(dim: int) -> None:
             if kind == "error row":
                 h_error = e_p.copy()
                 h_error[-1] -= 6.0
-            m = rng.normal(size=2)
+            m = rng.normal(size=3)
             R_filter, R_white = 0.2, 0.1
             frozen = dim - 1 if general and dim > 2 else None
             K = P_filter @ h / (h @ P_filter @ h + R_filter)
             if frozen is not None:
                 K[frozen] = 0.0
-            after = np.array(
-                consider.correct(P_filter, h, R_filter, R_white, m, frozen, h_error)
-            )
+            after = np.array(consider.correct(P_filter, h, R_filter, R_white, m, frozen, h_error))
             P_aug = augmented_correct(P_aug, K, h if h_error is None else h_error, m, R_white)
             A = np.eye(dim) - np.outer(K, h)
             P_filter = A @ P_filter @ A.T + R_filter * np.outer(K, K)
@@ -115,19 +127,28 @@ def test_the_recursion_is_the_augmented_linear_system(dim: int) -> None:
             np.testing.assert_allclose(P_ec, P_aug[:dim, dim:], rtol=1e-9, atol=1e-12)
     assert consider.variance_m2 == pytest.approx(P_aug[0, 0], rel=1e-9)
     # The shared errors' part of the distance's variance: Cov(e_p, c) P_cc^-1 Cov(c, e_p).
-    cross = P_aug[0, dim:]
-    shared = float(cross @ np.linalg.inv(P_aug[dim:, dim:]) @ cross)
+    used = [dim + c for c in range(3) if sigmas[c] > 0]
+    cross = P_aug[0, used]
+    shared = float(cross @ np.linalg.inv(P_aug[np.ix_(used, used)]) @ cross)
     assert consider.shared_m2 == pytest.approx(shared, rel=1e-9)
     assert 0.0 < consider.shared_m2 < consider.variance_m2
 
 
-def _config(kind: str, *, enabled: bool, scale: bool = False) -> EstimatorConfig:
+def _config(
+    kind: str, *, enabled: bool, scale: bool = False, wavy_s: float = 0.0
+) -> EstimatorConfig:
     """No gate, no keypoint check, no robust loss: the estimators are the linear filters
-    the analysis assumes; the overshoot's prior 0.1 per metre past 4 m."""
+    the analysis assumes; the overshoot's prior 0.1 per metre past 4 m; `wavy_s`: the
+    correlation time of the depth's wavy error (0: white), on the D435i's stereo RMS error."""
     return EstimatorConfig(
         kind=kind,
         gate=GateConfig(kind="none"),
-        depth_noise=DepthNoiseConfig(overshoot_start_m=4.0, overshoot_sigma_per_m=0.1),
+        depth_noise=DepthNoiseConfig(
+            kind="d435i" if wavy_s > 0 else "paper",
+            overshoot_start_m=4.0,
+            overshoot_sigma_per_m=0.1,
+            correlation_s=wavy_s,
+        ),
         keypoint_check=KeypointCheckConfig(enabled=False),
         consider=ConsiderConfig(enabled=enabled),
         ekf=EkfConfig(variant="keypoint_measurement"),
@@ -208,13 +229,81 @@ def test_the_reported_variance_is_the_errors_where_the_filters_is_not(kind: str)
     assert 0.92 <= inside <= 0.99
 
 
+def _run_wavy(kind: str, wavy_s: float, trials: int, frames: int) -> tuple[Array, Array, Array]:
+    """(final errors, final reported variances, every frame's distance) over `trials`
+    seeded streams of a person about 2.5 m away (within the overshoot's start), the depth's
+    error the D435i's stereo RMS error times a unit Gauss-Markov process of correlation time
+    0.5 s (the model the analysis assumes with `wavy_s` 0.5) plus 1 cm of white noise; the
+    keypoint's scale drawn from its prior, then white noise on every frame."""
+    rng = np.random.default_rng(20261220)
+    noise = DepthNoiseConfig(kind="d435i")
+    dt_s, tau_s = 1.0 / 30.0, 0.5
+    phi = math.exp(-dt_s / tau_s)
+    errors, variances, distances = [], [], []
+    for _ in range(trials):
+        estimator = create(_config(kind, enabled=True, wavy_s=wavy_s))
+        delta, u = rng.normal(0.0, SIGMAS[0]), rng.normal()
+        for k in range(frames):
+            t = k * dt_s
+            p = 2.5 + 0.3 * math.sin(t)
+            if k:
+                u = phi * u + math.sqrt(1.0 - phi * phi) * rng.normal()
+            sensor = wavy_sigma_m(noise, p)
+            kp_sigma = 0.05 + 0.06 * p
+            estimate = estimator.update(
+                Measurement(
+                    t_ns=round(t * 1e9),
+                    depth_m=p + sensor * u + rng.normal(0.0, 0.01),
+                    depth_sigma_m=math.hypot(sensor, 0.01),
+                    keypoint_m=p * (1.0 - delta) + rng.normal(0.0, kp_sigma),
+                    keypoint_sigma_m=kp_sigma,
+                )
+            )
+            distances.append(estimate.distance_m)
+        errors.append(estimate.distance_m - p)
+        variances.append(estimate.variance_m2)
+    return np.array(errors), np.array(variances), np.array(distances)
+
+
+@pytest.mark.parametrize("kind", ["ekf", "smoother"])
+def test_the_depths_wavy_error_is_carried_where_a_white_model_averages_it_away(kind: str) -> None:
+    """Monte Carlo (200 seeded streams of 2 s at 2.5 m, the depth's stereo error lasting
+    0.5 s): taken as white (`correlation_s` 0) the smoother, whose motion model lets it
+    average about a second of frames, averages it away (NEES 1.72, 90% within 2 sigma); the
+    EKF, whose Q forgets within a few frames, is near 1 either way (1.04). Considered with
+    its correlation time NEES is 1 within the draw's spread in both (0.94 and 1.01). The
+    estimates are the same."""
+    errors_white, variances_white, every_white = _run_wavy(kind, 0.0, 200, 60)
+    errors_wavy, variances_wavy, every_wavy = _run_wavy(kind, 0.5, 200, 60)
+    np.testing.assert_array_equal(every_wavy, every_white)
+    np.testing.assert_array_equal(errors_wavy, errors_white)
+    nees_white = float(np.mean(errors_white**2 / variances_white))
+    nees_wavy = float(np.mean(errors_wavy**2 / variances_wavy))
+    if kind == "smoother":
+        assert nees_white > 1.5, nees_white
+    assert 0.75 <= nees_wavy <= 1.25, nees_wavy
+
+
+def test_a_wavy_error_needs_a_correlation_time() -> None:
+    with pytest.raises(
+        ValueError, match=re.escape("depth_noise.correlation_s must be a number >= 0, got -1.0")
+    ):
+        DepthNoiseConfig(correlation_s=-1.0)
+    with pytest.raises(
+        ValueError, match=re.escape("a considered wavy error needs correlation_s > 0, got 0.0")
+    ):
+        ConsiderCovariance(2, WAVY_SIGMAS, 0.0)
+
+
 def test_within_the_start_and_with_the_scale_estimated_nothing_is_considered() -> None:
     """A person at 2 m (the depth's overshoot starts at 4 m) with the scale estimated: both
     considered errors are 0 or in the state, so the reported variance is the filter's (to
     1e-6: the smoother's first frame stands for "no prior on p" with a 1e6 m^2 one)."""
-    assert considered_sigmas(_config("ekf", enabled=False)) == (0.0, 0.0)
+    assert considered_sigmas(_config("ekf", enabled=False)) == (0.0, 0.0, 0.0)
     assert considered_sigmas(_config("ekf", enabled=True)) == SIGMAS
-    assert considered_sigmas(_config("ekf", enabled=True, scale=True)) == (0.0, 0.1)
+    assert considered_sigmas(_config("ekf", enabled=True, scale=True)) == (0.0, 0.1, 0.0)
+    wavy = _config("ekf", enabled=True, wavy_s=0.5)
+    assert considered_sigmas(wavy) == WAVY_SIGMAS
     for kind in ("ekf", "smoother"):
         on = create(_config(kind, enabled=True, scale=True))
         off = create(_config(kind, enabled=False, scale=True))
