@@ -12,6 +12,7 @@ from typing import ClassVar, NamedTuple, Protocol, runtime_checkable
 from estimators.config import EstimatorConfig, KeypointCheckConfig
 from estimators.errors import StampError
 from estimators.noise import depth_sigma_m, keypoint_sigma_m, with_overshoot_sigma_m
+from estimators.overshoot import OvershootEvidence
 from estimators.records import Estimate, Measurement, SmoothedEstimate, usable
 
 __all__ = [
@@ -270,6 +271,11 @@ class MeasurementGuard:
         self._depth_history = DepthHistory(check) if check.enabled else None
         self._dropping = False  # the last judged keypoint was dropped
         self._last_keypoint: tuple[int, float, float] | None = None  # (t_ns, kp, sigma)
+        self._dt_s: float | None = None  # the last admitted stamp's interval
+        self.overshoot = OvershootEvidence(config.depth_noise)
+        # The overshoot's sigma per metre this frame's readings were given (the learnt one
+        # with `depth_noise.overshoot_learn_s`): the consider analysis takes the same.
+        self.overshoot_sigma_per_m = config.depth_noise.overshoot_sigma_per_m
 
     def admit(self, t_ns: int) -> float | None:
         if isinstance(t_ns, bool) or not isinstance(t_ns, int):
@@ -282,7 +288,8 @@ class MeasurementGuard:
             kind = "duplicate" if t_ns == last else "backwards"
             raise StampError(f"{kind} stamp: {t_ns} ns is not after the previous stamp {last} ns")
         self.last_t_ns = t_ns
-        return None if last is None else (t_ns - last) * 1e-9
+        self._dt_s = None if last is None else (t_ns - last) * 1e-9
+        return self._dt_s
 
     def plausible(self, measurement: Measurement) -> Measurement:
         """`measurement` without readings outside [MIN_READING_M, MAX_READING_M] (counted as
@@ -305,6 +312,7 @@ class MeasurementGuard:
         `scale.enabled`, None for the fixed-scale model (keypoint = distance)."""
         cfg = self.config
         measurement = self.plausible(measurement)
+        per_m = self.overshoot_sigma_per_m = self.overshoot.sigma_per_m
         keypoint_m = measurement.keypoint_m
         kp_sigma: float | None = None
         if measurement.has_keypoint:
@@ -333,7 +341,7 @@ class MeasurementGuard:
             else:
                 # The unknown overshoot past 4 m, added to a sigma already found plausible;
                 # with `depth_bias` the state carries it and the reading keeps its own sigma.
-                check_d_sigma = with_overshoot_sigma_m(cfg.depth_noise, depth_m, d_sigma)
+                check_d_sigma = with_overshoot_sigma_m(cfg.depth_noise, depth_m, d_sigma, per_m)
                 if not cfg.depth_bias.enabled:
                     d_sigma = check_d_sigma
             if depth_m is not None and d_sigma is not None and check_d_sigma is not None:
@@ -357,10 +365,10 @@ class MeasurementGuard:
             self.stats.keypoint_foreshortened += 1
             keypoint_m, kp_sigma = None, None
         depth_trusted = True  # the keypoint check off: no history to judge by
+        check_m, check_sigma = keypoint_m, kp_sigma
+        if keypoint_scale is not None and keypoint_m is not None and kp_sigma is not None:
+            check_m, check_sigma = calibrated_keypoint(keypoint_m, kp_sigma, *keypoint_scale)
         if self._depth_history is not None:
-            check_m, check_sigma = keypoint_m, kp_sigma
-            if keypoint_scale is not None and keypoint_m is not None and kp_sigma is not None:
-                check_m, check_sigma = calibrated_keypoint(keypoint_m, kp_sigma, *keypoint_scale)
             rejected, depth_trusted = self._keypoint_rejected(
                 measurement.t_ns, check_m, check_sigma, depth_m, check_d_sigma
             )
@@ -368,7 +376,38 @@ class MeasurementGuard:
                 self.stats.keypoint_rejected += 1
                 keypoint_m, kp_sigma = None, None
         teaches = depth_trusted and not _tilted(measurement, cfg.scale.teach_max_width_ratio)
+        if (
+            self.overshoot.enabled
+            and teaches
+            and check_m is not None
+            and check_sigma is not None
+            and depth_m is not None
+            and check_d_sigma is not None
+        ):
+            self._overshoot_evidence(depth_m, check_d_sigma, check_m, check_sigma, keypoint_scale)
         return Readings(keypoint_m, kp_sigma, depth_m, d_sigma, teaches)
+
+    def _overshoot_evidence(
+        self,
+        depth_m: float,
+        check_sigma_m: float,
+        keypoint_m: float,
+        keypoint_sigma_m: float,
+        keypoint_scale: tuple[float, float] | None,
+    ) -> None:
+        """Count one frame in `overshoot` (before the keypoint check's verdict: a keypoint
+        the check drops for disagreeing with an overshooting depth is the evidence): the
+        depth's variance without the overshoot's share of `check_sigma_m`, the keypoint's
+        with the scale's prior where the state does not calibrate it."""
+        cfg = self.config
+        past = depth_m - cfg.depth_noise.overshoot_start_m
+        depth_var = check_sigma_m * check_sigma_m
+        if past > 0:
+            depth_var = max(depth_var - (self.overshoot_sigma_per_m * past) ** 2, 0.0)
+        keypoint_var = keypoint_sigma_m * keypoint_sigma_m
+        if keypoint_scale is None:
+            keypoint_var += (keypoint_m * cfg.scale.initial_sigma) ** 2
+        self.overshoot.add(self._dt_s, depth_m, keypoint_m, keypoint_var, depth_var)
 
     def _surface(
         self, measurement: Measurement, depth_m: float, sigma_m: float, check_sigma_m: float
@@ -394,7 +433,9 @@ class MeasurementGuard:
         if alt_sigma is None:
             return depth_m, sigma_m, check_sigma_m
         t_ns = measurement.t_ns
-        alt_check = with_overshoot_sigma_m(cfg.depth_noise, alt_m, alt_sigma)
+        alt_check = with_overshoot_sigma_m(
+            cfg.depth_noise, alt_m, alt_sigma, self.overshoot_sigma_per_m
+        )
         vouched = history.consistent(t_ns, depth_m, check_sigma_m)
         if vouched == history.consistent(t_ns, alt_m, alt_check):
             # Both (or neither): the history's rate allowance spans several frames, so a
@@ -475,9 +516,12 @@ class MeasurementGuard:
         return self._dropping, trusted
 
     def reset(self, *, keep_stamp: bool = False) -> None:
-        """Forget the depth history and, unless `keep_stamp`, the last admitted stamp."""
+        """Forget the depth history and, unless `keep_stamp` (a new track of the same
+        camera), the last admitted stamp and the overshoot's evidence."""
         if not keep_stamp:
             self.last_t_ns = None
+            self._dt_s = None
+            self.overshoot.reset()
         if self._depth_history is not None:
             self._depth_history.clear()
         self._dropping = False

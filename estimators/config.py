@@ -87,6 +87,16 @@ class DepthNoiseConfig:
         estimate weights each reading as before; with `consider.enabled` the reported
         variance carries this error as a first-order Gauss-Markov process
         (`estimators.consider`), which thirty frames a second do not average away.
+    overshoot_learn_s (0: off): learn the overshoot's sigma from how far the depth and the
+        (calibrated) keypoint disagree past the start beyond their other errors
+        (`estimators.overshoot`); `overshoot_sigma_per_m` is then the floor and counts as
+        this many seconds of readings 3 m past the start. The learnt sigma stands wherever
+        the prior did: each reading's sigma, the keypoint check, the consider analysis.
+        Needs `depth_bias` off (the state would hold the overshoot instead).
+    overshoot_learn_floor ("prior"): what the learnt sigma may not fall below: "prior",
+        `overshoot_sigma_per_m` on every frame; "none", nothing, the prior then weighing
+        only as its `overshoot_learn_s` seconds of readings (a camera seen to agree with
+        the keypoint past the start is trusted more than the prior says).
     """
 
     kind: Literal["paper", "d435i"] = "paper"
@@ -98,11 +108,21 @@ class DepthNoiseConfig:
     overshoot_start_m: float = bounded(4.0, ge=0, le=100)
     overshoot_sigma_per_m: float = bounded(0.0, ge=0, le=10)
     correlation_s: float = bounded(0.0, ge=0, le=60)
+    overshoot_learn_s: float = bounded(0.0, ge=0, le=3600)
+    overshoot_learn_floor: Literal["prior", "none"] = "prior"
 
     def __post_init__(self) -> None:
         tau = self.correlation_s
         if not (math.isfinite(tau) and tau >= 0):
             raise ValueError(f"depth_noise.correlation_s must be a number >= 0, got {tau}")
+        learn = self.overshoot_learn_s
+        if not (math.isfinite(learn) and learn >= 0):
+            raise ValueError(f"depth_noise.overshoot_learn_s must be a number >= 0, got {learn}")
+        if learn > 0 and not self.overshoot_sigma_per_m > 0:
+            raise ValueError(
+                "depth_noise.overshoot_learn_s needs overshoot_sigma_per_m > 0 (the prior it "
+                f"starts from), got {self.overshoot_sigma_per_m}"
+            )
 
 
 @dataclass(frozen=True)
@@ -411,6 +431,11 @@ class EstimatorConfig:
     def __post_init__(self) -> None:
         if not math.isfinite(self.smoother.lag_s) or self.smoother.lag_s <= 0:
             raise ValueError(f"smoother.lag_s must be a positive number, got {self.smoother.lag_s}")
+        if self.depth_bias.enabled and self.depth_noise.overshoot_learn_s > 0:
+            raise ValueError(
+                "depth_noise.overshoot_learn_s needs depth_bias off (with it the state "
+                "estimates the overshoot)"
+            )
         if self.depth_bias.enabled and not self.depth_noise.overshoot_sigma_per_m > 0:
             raise ValueError(
                 "depth_bias.enabled needs depth_noise.overshoot_sigma_per_m > 0 (the bias's "

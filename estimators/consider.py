@@ -148,6 +148,29 @@ class ConsiderCovariance:
         C[index] = [0.0] * N_CONSIDERED
         self._C = C
 
+    def set_overshoot_sigma(self, sigma_per_m: float) -> None:
+        """b's sigma is now `sigma_per_m` (learnt, `estimators.overshoot`), as if it had been
+        from the track's start: the gains do not depend on it, and with e = w + D b (w
+        independent of b, D = P_ec[:, b] / var_b) P_ee changes by D D^T (new - old) and
+        P_ec[:, b] scales by new / old. A no-op while b is not considered."""
+        old = self._var_c[OVERSHOOT]
+        new = sigma_per_m * sigma_per_m
+        if old <= 0.0 or new == old or not math.isfinite(new):
+            return
+        D = [row[OVERSHOOT] / old for row in self._C]
+        change = new - old
+        self._E = [
+            [Ei[j] + D[i] * D[j] * change for j, _ in enumerate(Ei)] for i, Ei in enumerate(self._E)
+        ]
+        C = [row[:] for row in self._C]
+        for i, row in enumerate(C):
+            row[OVERSHOOT] = D[i] * new
+        self._C = C
+        self._var_c[OVERSHOOT] = new
+        sigmas = list(self.sigmas)
+        sigmas[OVERSHOOT] = sigma_per_m
+        self.sigmas = (sigmas[0], sigmas[1], sigmas[2])
+
     @property
     def shared_m2(self) -> float:
         """The part of `variance_m2` that the shared errors make: with e = w + D c (w
@@ -374,7 +397,8 @@ class ConsiderCovariance:
         shared_var = wavy_sigma_m * wavy_sigma_m
         if self.sigmas[OVERSHOOT] > 0 and not config.depth_bias.enabled:
             past = max(depth_m - config.depth_noise.overshoot_start_m, 0.0)
-            shared_var += (config.depth_noise.overshoot_sigma_per_m * past) ** 2
+            # b's sigma now (the learnt one, which the reading's sigma was given too).
+            shared_var += (self.sigmas[OVERSHOOT] * past) ** 2
         if shared_var <= 0.0:
             return R_filter
         total = sigma_m * sigma_m

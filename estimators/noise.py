@@ -31,12 +31,16 @@ def wavy_sigma_m(config: DepthNoiseConfig, depth_m: float) -> float:
     return depth_m * depth_m * config.subpixel_px / (config.fx_px * config.baseline_m)
 
 
-def with_overshoot_sigma_m(config: DepthNoiseConfig, depth_m: float, sigma_m: float) -> float:
+def with_overshoot_sigma_m(
+    config: DepthNoiseConfig, depth_m: float, sigma_m: float, per_m: float | None = None
+) -> float:
     """`sigma_m` with the unknown overshoot's uncertainty past `overshoot_start_m`,
-    `overshoot_sigma_per_m` * (Z - start), added in quadrature (see `DepthNoiseConfig`)."""
+    `per_m` (default `overshoot_sigma_per_m`; the learnt one, `estimators.overshoot`) *
+    (Z - start), added in quadrature (see `DepthNoiseConfig`)."""
+    per_m = config.overshoot_sigma_per_m if per_m is None else per_m
     past_m = depth_m - config.overshoot_start_m
-    if config.overshoot_sigma_per_m > 0 and past_m > 0:
-        return math.hypot(sigma_m, config.overshoot_sigma_per_m * past_m)
+    if per_m > 0 and past_m > 0:
+        return math.hypot(sigma_m, per_m * past_m)
     return sigma_m
 
 

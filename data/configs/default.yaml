@@ -53,6 +53,11 @@ estimator:
     # 0-9 (bench/dev_sweep.py): smoother NEES 1.04 / 0.90 / 1.91 / 1.19 / 1.35 / 1.68 ->
     # 0.90 / 0.78 / 1.58 / 1.04 / 1.19 / 1.48.
     correlation_s: 1.0
+    # The overshoot's sigma learnt from the depth reading longer than the calibrated
+    # keypoint past 4 m (estimators/overshoot.py): lower RMSE in every scenario on the
+    # development seeds, but the indoor ones over-covered (98.2% within 2 sigma), so off by
+    # the rule of docs/depth-bias.md.
+    overshoot_learn_s: 0.0
   keypoint_noise:
     kind: proportional
     relative: 0.06

@@ -1,0 +1,245 @@
+"""The overshoot's sigma learnt from the sensors' disagreement past the start
+(`depth_noise.overshoot_learn_s`, estimators/overshoot.py).
+
+Checked by hand values of the least-squares fit, by the exact rescaling of the consider
+analysis (the same as starting with the new sigma), and on seeded streams of both
+estimators: a camera overshooting far beyond the prior gets a sigma that covers it, and
+the keypoint it had dropped back; one that does not costs nothing.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+from estimators.config import (
+    ConsiderConfig,
+    DepthBiasConfig,
+    DepthNoiseConfig,
+    EkfConfig,
+    EstimatorConfig,
+    KeypointCheckConfig,
+    ScaleConfig,
+)
+from estimators.consider import ConsiderCovariance
+from estimators.overshoot import OvershootEvidence
+from estimators.records import Measurement
+from estimators.registry import create
+
+Array = NDArray[np.float64]
+PRIOR = 0.1
+
+
+def _noise(learn_s: float = 1.0) -> DepthNoiseConfig:
+    return DepthNoiseConfig(
+        kind="d435i",
+        overshoot_start_m=4.0,
+        overshoot_sigma_per_m=PRIOR,
+        overshoot_learn_s=learn_s,
+    )
+
+
+def test_the_fit_by_hand() -> None:
+    """Prior 0.1 as 1 s at 3 m past the start: W0 = 81, W0 sigma0^2 = 0.81. One frame of
+    50 ms, the depth at 10 m and the keypoint at 8 m (x = 4 by the keypoint, r = 2), other
+    variances 0.04 + 0.01, half of which a positive r carries: num 0.81 + 0.05 * 16 *
+    (4 - 0.025) = 3.99, den 81 + 0.05 * 256 = 93.8."""
+    evidence = OvershootEvidence(_noise())
+    assert evidence.sigma_per_m == PRIOR
+    evidence.add(0.05, 10.0, 8.0, 0.04, 0.01)
+    assert evidence.frames == 1
+    assert evidence.sigma_per_m == pytest.approx(math.sqrt(3.99 / 93.8), rel=1e-12)
+    # A gap weighs at most 0.1 s: the same frame after 5 s counts twice the above.
+    gap = OvershootEvidence(_noise())
+    gap.add(5.0, 10.0, 8.0, 0.04, 0.01)
+    assert gap.sigma_per_m == pytest.approx(math.sqrt((0.81 + 6.36) / (81 + 25.6)), rel=1e-12)
+    evidence.reset()
+    assert (evidence.frames, evidence.sigma_per_m) == (0, PRIOR)
+
+
+def test_what_is_not_counted_and_the_floor() -> None:
+    evidence = OvershootEvidence(_noise())
+    evidence.add(0.033, 5.0, 3.5, 0.01, 0.01)  # the keypoint within the start
+    evidence.add(None, 8.0, 6.0, 0.01, 0.01)  # a first frame: no interval
+    evidence.add(0.0, 8.0, 6.0, 0.01, 0.01)
+    assert evidence.frames == 0
+    # Sensors that agree better than their other errors say: the prior stays the floor.
+    for _ in range(300):
+        evidence.add(0.033, 8.0, 8.0, 0.25, 0.04)
+    # A depth shorter than the keypoint, by far: not an overshoot (a leaning torso reads
+    # long on the keypoint), so it counts as agreement.
+    for _ in range(300):
+        evidence.add(0.033, 6.0, 8.0, 0.01, 0.01)
+    assert evidence.frames == 600
+    assert evidence.sigma_per_m == PRIOR
+    # Off (0 s): the prior, whatever the readings.
+    off = OvershootEvidence(_noise(0.0))
+    off.add(0.033, 9.0, 4.0, 0.01, 0.01)
+    assert (off.enabled, off.sigma_per_m) == (False, PRIOR)
+
+
+def test_without_a_floor_agreement_lowers_the_sigma() -> None:
+    """`overshoot_learn_floor: none`, the prior as 1 s at 3 m past the start (W0 = 81):
+    1 s of frames at x = 3 whose readings agree exactly, other variances 0, weighs as much
+    as the prior, so sigma^2 = 81 sigma0^2 / (81 + 81) = sigma0^2 / 2; with the floor
+    `prior` the same frames leave sigma0."""
+    noise = _noise()
+    evidences = [
+        OvershootEvidence(noise),
+        OvershootEvidence(replace(noise, overshoot_learn_floor="none")),
+    ]
+    for evidence in evidences:
+        for _ in range(30):
+            evidence.add(1 / 30, 7.0, 7.0, 0.0, 0.0)
+    assert evidences[0].sigma_per_m == PRIOR
+    assert evidences[1].sigma_per_m == pytest.approx(PRIOR / math.sqrt(2.0), rel=1e-12)
+
+
+def test_a_linear_overshoot_is_found() -> None:
+    """10 s at 5-9 m of a camera reading 0.4 m per metre long past 4 m, the keypoint with 5%
+    white noise: the fit finds 0.35 (the prior's second of 0.1 and the keypoint's noise in
+    x pull it down by about 5% each)."""
+    rng = np.random.default_rng(3)
+    evidence = OvershootEvidence(_noise())
+    for k in range(300):
+        p = 7.0 + 2.0 * math.sin(k / 30.0)
+        kp_sigma, d_sigma = 0.05 * p, 0.1
+        d = p + 0.4 * (p - 4.0) + rng.normal(0.0, d_sigma)
+        evidence.add(1 / 30, d, p + rng.normal(0.0, kp_sigma), kp_sigma**2, d_sigma**2)
+    assert 0.33 <= evidence.sigma_per_m <= 0.41, evidence.sigma_per_m
+
+
+def test_the_config_refuses_what_cannot_work() -> None:
+    with pytest.raises(
+        ValueError,
+        match=re.escape(
+            "depth_noise.overshoot_learn_s needs overshoot_sigma_per_m > 0 (the prior it "
+            "starts from), got 0.0"
+        ),
+    ):
+        DepthNoiseConfig(overshoot_learn_s=1.0)
+    with pytest.raises(
+        ValueError, match=re.escape("depth_noise.overshoot_learn_s must be a number >= 0")
+    ):
+        DepthNoiseConfig(overshoot_sigma_per_m=0.1, overshoot_learn_s=math.nan)
+    with pytest.raises(
+        ValueError,
+        match=re.escape(
+            "depth_noise.overshoot_learn_s needs depth_bias off (with it the state "
+            "estimates the overshoot)"
+        ),
+    ):
+        EstimatorConfig(depth_noise=_noise(), depth_bias=DepthBiasConfig(enabled=True))
+
+
+@pytest.mark.parametrize("dim", [2, 4])
+def test_a_new_sigma_is_as_if_it_had_been_there_from_the_start(dim: int) -> None:
+    """The analysis run with b's sigma 0.1 and set to 0.35 after ten steps equals the one
+    run with 0.35 throughout, for the same gains (random steps and readings)."""
+    rng = np.random.default_rng(dim)
+    late = ConsiderCovariance(dim, (0.1, PRIOR, 1.0), 0.5)
+    early = ConsiderCovariance(dim, (0.1, 0.35, 1.0), 0.5)
+    A0 = rng.normal(size=(dim, dim))
+    P0 = A0 @ A0.T + np.eye(dim)
+    m0 = rng.normal(size=3)
+    late.start(P0, m0)
+    early.start(P0, m0)
+    P = P0.copy()
+    for _ in range(10):
+        F = np.eye(dim) + 0.1 * rng.normal(size=(dim, dim))
+        B = rng.normal(size=(dim, dim))
+        Q = 0.01 * (B @ B.T)
+        P = F @ P @ F.T + Q
+        late.predict(F, Q, 0.05)
+        early.predict(F, Q, 0.05)
+        h, m = rng.normal(size=dim), rng.normal(size=3)
+        early.correct(P, h, 0.2, 0.1, m)  # the same gain: P is the filter's, not the analysis's
+        P = np.array(late.correct(P, h, 0.2, 0.1, m))
+    late.set_overshoot_sigma(0.35)
+    (E_late, C_late), (E_early, C_early) = late.covariance, early.covariance
+    np.testing.assert_allclose(E_late, E_early, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(C_late, C_early, rtol=1e-12, atol=1e-14)
+    assert late.sigmas == early.sigmas
+    # Not considered (sigma 0): nothing to rescale.
+    off = ConsiderCovariance(dim, (0.1, 0.0, 0.0))
+    off.start(P0)
+    off.set_overshoot_sigma(0.35)
+    assert off.sigmas == (0.1, 0.0, 0.0)
+
+
+def _config(kind: str, learn_s: float) -> EstimatorConfig:
+    """default.yaml's kind of estimator: the keypoint check, the consider analysis, the
+    EKF as keypoint_measurement, the person's scale off (its prior sigma 0.1 considered)."""
+    return EstimatorConfig(
+        kind=kind,
+        depth_noise=_noise(learn_s),
+        keypoint_check=KeypointCheckConfig(enabled=True),
+        consider=ConsiderConfig(enabled=True),
+        ekf=EkfConfig(variant="keypoint_measurement"),
+        scale=ScaleConfig(enabled=False),
+    )
+
+
+def _stream(overshoot_per_m: float, trials: int, seconds: float, kind: str, learn_s: float):  # type: ignore[no-untyped-def]
+    """(errors, variances, keypoints used, distances) over the last 2 s of `trials` seeded
+    streams of a person walking between 5 and 9 m, the camera reading `overshoot_per_m`
+    per metre long past 4 m, the keypoint with 5% white noise and a person 3% larger than
+    assumed."""
+    rng = np.random.default_rng(11)
+    errors, variances, used, distances = [], [], 0, []
+    frames = round(seconds * 30)
+    for _ in range(trials):
+        estimator = create(_config(kind, learn_s))
+        phase = rng.uniform(0.0, 2.0 * math.pi)
+        for k in range(frames):
+            t = k / 30.0
+            p = 7.0 + 2.0 * math.sin(0.4 * t + phase)
+            d_sigma = 0.02 + p * p * 0.08 / (645.0 * 0.05)
+            estimate = estimator.update(
+                Measurement(
+                    t_ns=round(t * 1e9),
+                    depth_m=p + overshoot_per_m * (p - 4.0) + rng.normal(0.0, d_sigma),
+                    keypoint_m=p / 1.03 * (1.0 + rng.normal(0.0, 0.05)),
+                )
+            )
+            distances.append(estimate.distance_m)
+            if k >= frames - 60:
+                errors.append(estimate.distance_m - p)
+                variances.append(estimate.variance_m2)
+                used += estimate.keypoint_used
+    return np.array(errors), np.array(variances), used, np.array(distances)
+
+
+@pytest.mark.parametrize("kind", ["ekf", "smoother"])
+def test_a_camera_overshooting_past_the_prior_is_covered(kind: str) -> None:
+    """0.5 m per metre past 4 m (2.5 m long at 9 m; the prior says 0.1): with the prior
+    alone the keypoint check drops the keypoint, the estimate follows the depth and its
+    variance promises a tenth of the error (NEES far above 1); learnt, the sigma covers the
+    overshoot, the keypoint comes back and the error falls."""
+    fixed_err, fixed_var, fixed_used, _ = _stream(0.5, 12, 20.0, kind, 0.0)
+    learnt_err, learnt_var, learnt_used, _ = _stream(0.5, 12, 20.0, kind, 1.0)
+    fixed_nees = float(np.mean(fixed_err**2 / fixed_var))
+    learnt_nees = float(np.mean(learnt_err**2 / learnt_var))
+    assert fixed_nees > 5.0, fixed_nees
+    assert learnt_nees < 2.0, learnt_nees
+    assert learnt_used > 2 * fixed_used
+    rmse = [float(np.sqrt(np.mean(e**2))) for e in (fixed_err, learnt_err)]
+    assert rmse[1] < 0.7 * rmse[0], rmse
+
+
+@pytest.mark.parametrize("kind", ["ekf", "smoother"])
+def test_an_unbiased_camera_keeps_the_prior(kind: str) -> None:
+    """No overshoot: the disagreement is what the other errors explain and the estimates
+    are those without learning to well under a millimetre. Not exactly: the person is 3%
+    larger than assumed and never within the scale's teaching range, so the keypoint reads
+    3% short, which the one-sided fit cannot tell from a depth reading long; the scale's
+    prior (6%) explains most of it, a few noisy frames lift the sigma just past its floor."""
+    *_, fixed = _stream(0.0, 3, 10.0, kind, 0.0)
+    *_, learnt = _stream(0.0, 3, 10.0, kind, 1.0)
+    np.testing.assert_allclose(learnt, fixed, rtol=0.0, atol=5e-4)
+    assert not np.array_equal(learnt, fixed)  # the fit did run on these frames
