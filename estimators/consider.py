@@ -233,16 +233,36 @@ class ConsiderCovariance:
                 [f10 * c00 + f11 * c10, f10 * c01 + f11 * c11, (f10 * c02 + f11 * c12) * phi],
             ]
             return
-        FE = [[sum([Fi[k] * E[k][j] for k in range(n)]) for j in range(n)] for Fi in F_]
-        self._E = [
-            [sum([FE[i][k] * F_[j][k] for k in range(n)]) + Q_[i][j] for j in range(n)]
-            for i in range(n)
-        ]
-        keep = (1.0, 1.0, phi)
-        self._C = [
-            [sum([Fi[k] * C[k][c] for k in range(n)]) * keep[c] for c in range(N_CONSIDERED)]
-            for Fi in F_
-        ]
+        # General n: E' = F E F^T + Q (each entry once, mirrored), C' = F C with u's
+        # column kept by phi; F's zeros skipped (the motion step is sparse).
+        FE: FloatMatrix = []
+        FC: FloatMatrix = []
+        for Fi in F_:
+            fe, fc0, fc1, fc2 = [0.0] * n, 0.0, 0.0, 0.0
+            for k in range(n):
+                f = Fi[k]
+                if f != 0.0:
+                    Ek, Ck = E[k], C[k]
+                    for j in range(n):
+                        fe[j] += f * Ek[j]
+                    fc0 += f * Ck[0]
+                    fc1 += f * Ck[1]
+                    fc2 += f * Ck[2]
+            FE.append(fe)
+            FC.append([fc0, fc1, fc2 * phi])
+        E_new = [Qi[:] for Qi in Q_]
+        for i in range(n):
+            fe, Ei = FE[i], E_new[i]
+            for j in range(i, n):
+                Fj = F_[j]
+                value = Ei[j]
+                for k in range(n):
+                    if Fj[k] != 0.0:
+                        value += fe[k] * Fj[k]
+                Ei[j] = value
+                if j != i:
+                    E_new[j][i] = value
+        self._E, self._C = E_new, FC
 
     def correct(
         self,
@@ -267,26 +287,39 @@ class ConsiderCovariance:
         if n == 2 and h[0] == 1.0 and h[1] == 0.0 and frozen is None and h_error is None:
             return self._correct_p(P, R_filter, R_white, m_)
         h_ = [float(value) for value in h]
-        nz, _, _, K = gain_floats(P, h_, R_filter, frozen)
+        nz, g, S, K = gain_floats(P, h_, R_filter, frozen)
         he = h_ if h_error is None else [float(value) for value in h_error]
         nz_e = nz if h_error is None else [k for k in range(n) if he[k] != 0.0]
         E, C, var_c = self._E, self._C, self._var_c
-        cs = range(N_CONSIDERED)
-        # Pm = P_ec m = Cov(x^ - x, m^T c); v = A Pm with A = I - K h_error^T.
-        Pm = [sum([Ci[c] * m_[c] for c in cs]) for Ci in C]
-        hPm = sum([he[k] * Pm[k] for k in nz_e])
-        v = [Pm[i] - K[i] * hPm for i in range(n)]
-        gain_c = [var_c[c] * m_[c] for c in cs]  # P_cc m
-        q = sum([gain_c[c] * m_[c] for c in cs]) + R_white
-        AEA = _sandwich(E, he, nz_e, K)
-        self._E = [
-            [AEA[i][j] + v[i] * K[j] + K[i] * v[j] + q * K[i] * K[j] for j in range(n)]
-            for i in range(n)
+        m0, m1, m2 = m_
+        gc0, gc1, gc2 = var_c[0] * m0, var_c[1] * m1, var_c[2] * m2  # P_cc m
+        q = gc0 * m0 + gc1 * m1 + gc2 * m2 + R_white
+        # A = I - K h_error^T. hE = E h_error, hC = h_error^T P_ec, v = A P_ec m; then
+        # A E A^T + v K^T + K v^T + q K K^T = E - K u^T - u K^T + (h_e^T E h_e + q) K K^T
+        # with u = hE - v (E symmetric), each entry once and mirrored.
+        hE = [0.0] * n
+        hC0 = hC1 = hC2 = 0.0
+        for k in nz_e:
+            w, Ek, Ck = he[k], E[k], C[k]
+            for j in range(n):
+                hE[j] += w * Ek[j]
+            hC0 += w * Ck[0]
+            hC1 += w * Ck[1]
+            hC2 += w * Ck[2]
+        hPm = hC0 * m0 + hC1 * m1 + hC2 * m2
+        hEh = 0.0
+        for k in nz_e:
+            hEh += hE[k] * he[k]
+        kk = hEh + q
+        u = [hE[i] - (Ci[0] * m0 + Ci[1] * m1 + Ci[2] * m2 - K[i] * hPm) for i, Ci in enumerate(C)]
+        self._E = _rank_two(E, K, u, kk)
+        d0, d1, d2 = gc0 - hC0, gc1 - hC1, gc2 - hC2
+        self._C = [
+            [Ci[0] + Ki * d0, Ci[1] + Ki * d1, Ci[2] + Ki * d2] for Ci, Ki in zip(C, K, strict=True)
         ]
-        hC = [sum([he[k] * C[k][c] for k in nz_e]) for c in cs]
-        self._C = [[C[i][c] - K[i] * hC[c] + K[i] * gain_c[c] for c in cs] for i in range(n)]
-        APA = _sandwich(P, h_, nz, K)
-        return [[APA[i][j] + R_filter * K[i] * K[j] for j in range(n)] for i in range(n)]
+        # The estimator's own covariance, the Joseph form with g = P h: P - K g^T - g K^T
+        # + S K K^T (as `state.correct_floats`).
+        return _rank_two(P, K, g, S)
 
     def _correct_p(
         self, P: FloatMatrix, R_filter: float, R_white: float, m: FloatVector
@@ -396,8 +429,8 @@ class ConsiderCovariance:
         overshoot's, and the wavy error's `wavy_sigma_m`) taken out in the same proportion."""
         shared_var = wavy_sigma_m * wavy_sigma_m
         if self.sigmas[OVERSHOOT] > 0 and not config.depth_bias.enabled:
-            past = max(depth_m - config.depth_noise.overshoot_start_m, 0.0)
             # b's sigma now (the learnt one, which the reading's sigma was given too).
+            past = max(depth_m - config.depth_noise.overshoot_start_m, 0.0)
             shared_var += (self.sigmas[OVERSHOOT] * past) ** 2
         if shared_var <= 0.0:
             return R_filter
@@ -407,10 +440,15 @@ class ConsiderCovariance:
         return R_filter * max(1.0 - shared_var / total, 0.0)
 
 
-def _sandwich(M: FloatMatrix, h: FloatVector, nz: list[int], K: FloatVector) -> FloatMatrix:
-    """A M A^T for A = I - K h^T (`nz`: the indices where h is not 0)."""
+def _rank_two(M: FloatMatrix, K: FloatVector, a: FloatVector, c: float) -> FloatMatrix:
+    """M - K a^T - a K^T + c K K^T for a symmetric M, each entry once and mirrored (so
+    the result is exactly symmetric)."""
     n = len(M)
-    hM = [sum([h[k] * M[k][j] for k in nz]) for j in range(n)]  # h^T M
-    AM = [[M[i][j] - K[i] * hM[j] for j in range(n)] for i in range(n)]
-    AMh = [sum([AM[i][k] * h[k] for k in nz]) for i in range(n)]  # (A M) h
-    return [[AM[i][j] - AMh[i] * K[j] for j in range(n)] for i in range(n)]
+    out = [[0.0] * n for _ in range(n)]
+    for i in range(n):
+        Ki, ai, Mi, out_i = K[i], a[i], M[i], out[i]
+        for j in range(i, n):
+            value = Mi[j] - Ki * a[j] - ai * K[j] + c * Ki * K[j]
+            out_i[j] = value
+            out[j][i] = value
+    return out
