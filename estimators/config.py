@@ -97,6 +97,12 @@ class DepthNoiseConfig:
         `overshoot_sigma_per_m` on every frame; "none", nothing, the prior then weighing
         only as its `overshoot_learn_s` seconds of readings (a camera seen to agree with
         the keypoint past the start is trusted more than the prior says).
+    overshoot_learn_bands_m (0: off): with `overshoot_learn_s`, the reported variance's
+        overshoot (the consider analysis) fitted on its own in each band of this width
+        (m) past the start, each band's prior weighing as `overshoot_learn_s` seconds of
+        readings at its centre, with no floor; the readings' weights and the keypoint
+        check keep the one slope with its floor. The overshoot's shape is not known: a
+        slope fitted at 5 m does not hold at 9 m.
     """
 
     kind: Literal["paper", "d435i"] = "paper"
@@ -110,6 +116,7 @@ class DepthNoiseConfig:
     correlation_s: float = bounded(0.0, ge=0, le=60)
     overshoot_learn_s: float = bounded(0.0, ge=0, le=3600)
     overshoot_learn_floor: Literal["prior", "none"] = "prior"
+    overshoot_learn_bands_m: float = bounded(0.0, ge=0, le=100)
 
     def __post_init__(self) -> None:
         tau = self.correlation_s
@@ -118,6 +125,13 @@ class DepthNoiseConfig:
         learn = self.overshoot_learn_s
         if not (math.isfinite(learn) and learn >= 0):
             raise ValueError(f"depth_noise.overshoot_learn_s must be a number >= 0, got {learn}")
+        bands = self.overshoot_learn_bands_m
+        if not (math.isfinite(bands) and bands >= 0):
+            raise ValueError(
+                f"depth_noise.overshoot_learn_bands_m must be a number >= 0, got {bands}"
+            )
+        if bands > 0 and not learn > 0:
+            raise ValueError("depth_noise.overshoot_learn_bands_m needs overshoot_learn_s > 0")
         if learn > 0 and not self.overshoot_sigma_per_m > 0:
             raise ValueError(
                 "depth_noise.overshoot_learn_s needs overshoot_sigma_per_m > 0 (the prior it "

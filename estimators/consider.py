@@ -38,6 +38,7 @@ the filter and the augmented-state algebra).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -116,6 +117,10 @@ class ConsiderCovariance:
         # cost would exceed the EKF's whole update.
         self._E: FloatMatrix = [[0.0] * dim for _ in range(dim)]  # P_ee
         self._C: FloatMatrix = [[0.0] * N_CONSIDERED for _ in range(dim)]  # P_ec
+        # b's sigma per metre at a distance past the start where it is not one slope
+        # (`depth_noise.overshoot_learn_bands_m`): a reading's b column is then scaled by
+        # band_sigma(past) / sigma_b, the error it had as known when it was applied.
+        self.band_sigma: Callable[[float], float] | None = None
 
     @property
     def active(self) -> bool:
@@ -410,7 +415,11 @@ class ConsiderCovariance:
             wavy = wavy_sigma_m(config.depth_noise, at_m)
             if sigma_m is not None:
                 wavy = min(wavy, sigma_m)
-        return [0.0, max(p_m - start, 0.0), wavy]
+        past = max(p_m - start, 0.0)
+        sigma_b = self.sigmas[OVERSHOOT]
+        if self.band_sigma is not None and past > 0.0 and sigma_b > 0.0:
+            past *= self.band_sigma(past) / sigma_b
+        return [0.0, past, wavy]
 
     def keypoint_sensitivity(self, keypoint_m: float) -> FloatVector:
         """m of a keypoint reading `keypoint_m`: -kp on delta (kp = p / (1 + delta))."""

@@ -165,6 +165,8 @@ class PaperEkf:
         self._consider = ConsiderCovariance(
             self._layout.dim, considered_sigmas(config), config.depth_noise.correlation_s
         )
+        if self._guard.overshoot.band_m > 0:
+            self._consider.band_sigma = self._guard.overshoot.band_sigma_per_m
         self._joint: tuple[FloatVector, FloatMatrix] | None = None  # lists: see predict_floats
         self._state: _State | None = None
         self._previous_keypoint_m: float | None = None

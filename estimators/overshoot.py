@@ -55,6 +55,25 @@ class OvershootEvidence:
         self._prior_weight = config.overshoot_learn_s * REFERENCE_PAST_M**4
         self._num = self._prior_weight * self.prior_var
         self._den = self._prior_weight
+        # Per band of `overshoot_learn_bands_m` past the start (the variance's overshoot):
+        # [num, den] by band index, each starting from the prior at the band's centre.
+        self.band_m = config.overshoot_learn_bands_m if self.enabled else 0.0
+        self._bands: dict[int, list[float]] = {}
+
+    def _band_prior(self, index: int) -> list[float]:
+        centre = (index + 0.5) * self.band_m
+        weight = self.config.overshoot_learn_s * centre**4
+        return [weight * self.prior_var, weight]
+
+    def band_sigma_per_m(self, past_m: float) -> float:
+        """The overshoot's sigma per metre `past_m` past the start for the reported
+        variance: the fit of that band alone, no floor (`overshoot_learn_bands_m`; 0: the
+        one slope, `sigma_per_m`)."""
+        if not self.band_m > 0 or not past_m > 0:
+            return self.sigma_per_m
+        index = int(past_m // self.band_m)
+        num, den = self._bands.get(index) or self._band_prior(index)
+        return math.sqrt(max(num / den, 0.0))
 
     @property
     def sigma_per_m(self) -> float:
@@ -92,8 +111,16 @@ class OvershootEvidence:
         # One-sided (the module docstring): r+ of zero-mean noise keeps half its variance.
         r = max(depth_m - keypoint_m, 0.0)
         x2 = x * x
-        self._num += weight * x2 * (r * r - 0.5 * (keypoint_var_m2 + depth_var_m2))
-        self._den += weight * x2 * x2
+        num = weight * x2 * (r * r - 0.5 * (keypoint_var_m2 + depth_var_m2))
+        den = weight * x2 * x2
+        self._num += num
+        self._den += den
+        if self.band_m > 0:
+            band = self._bands.setdefault(
+                int(x // self.band_m), self._band_prior(int(x // self.band_m))
+            )
+            band[0] += num
+            band[1] += den
         self.frames += 1
 
     def reset(self) -> None:
@@ -101,3 +128,4 @@ class OvershootEvidence:
         self.frames = 0
         self._num = self._prior_weight * self.prior_var
         self._den = self._prior_weight
+        self._bands = {}

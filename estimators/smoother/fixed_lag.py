@@ -186,6 +186,8 @@ class FixedLagSmoother:
         self._consider = ConsiderCovariance(
             self._layout.dim, considered_sigmas(config), config.depth_noise.correlation_s
         )
+        if self._guard.overshoot.band_m > 0:
+            self._consider.band_sigma = self._guard.overshoot.band_sigma_per_m
         self._consider_rows: list[ConsiderRow] = []  # this frame's readings, as applied
         self._consider_tag = (1.0, 0.0)  # the newest frame's `Frame.consider`
         self._key = -1

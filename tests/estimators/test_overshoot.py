@@ -100,6 +100,35 @@ def test_without_a_floor_agreement_lowers_the_sigma() -> None:
     assert evidences[1].sigma_per_m == pytest.approx(PRIOR / math.sqrt(2.0), rel=1e-12)
 
 
+def test_the_variance_band_fit_by_hand() -> None:
+    """`overshoot_learn_bands_m: 1.5`, prior 0.1 as 1 s: band 1 (1.5-3 m past the start)
+    has its prior at x = 2.25, W0 = 2.25^4 = 25.6289. 1 s of frames at x = 2 (the keypoint
+    at 6 m) with the depth 0.6 m long, other variances 0, 30 frames of 1/30 s: num = 0.256289
+    + 4 * 0.36, den = 25.6289 + 16. The other bands keep the prior, with no
+    floor below it; the one slope (for the weights) sees the same frames with W0 = 81."""
+    evidence = OvershootEvidence(replace(_noise(), overshoot_learn_bands_m=1.5))
+    for _ in range(30):
+        evidence.add(1 / 30, 6.6, 6.0, 0.0, 0.0)
+    w0 = 2.25**4
+    expected = math.sqrt((w0 * PRIOR**2 + 4 * 0.36) / (w0 + 16))
+    assert evidence.band_sigma_per_m(2.9) == pytest.approx(expected, rel=1e-12)
+    assert evidence.band_sigma_per_m(1.4) == pytest.approx(PRIOR, rel=1e-12)
+    assert evidence.band_sigma_per_m(4.0) == pytest.approx(PRIOR, rel=1e-12)
+    assert evidence.sigma_per_m == pytest.approx(
+        math.sqrt((81 * PRIOR**2 + 4 * 0.36) / (81 + 16)), rel=1e-12
+    )
+    # Agreement lowers a band below the prior (no floor there), not the one slope.
+    agreeing = OvershootEvidence(replace(_noise(), overshoot_learn_bands_m=1.5))
+    for _ in range(30):
+        agreeing.add(1 / 30, 6.0, 6.0, 0.0, 0.0)
+    assert agreeing.band_sigma_per_m(2.0) == pytest.approx(
+        PRIOR * math.sqrt(w0 / (w0 + 16)), rel=1e-12
+    )
+    assert agreeing.sigma_per_m == PRIOR
+    agreeing.reset()
+    assert agreeing.band_sigma_per_m(2.0) == pytest.approx(PRIOR, rel=1e-12)
+
+
 def test_a_linear_overshoot_is_found() -> None:
     """10 s at 5-9 m of a camera reading 0.4 m per metre long past 4 m, the keypoint with 5%
     white noise: the fit finds 0.35 (the prior's second of 0.1 and the keypoint's noise in
@@ -115,6 +144,11 @@ def test_a_linear_overshoot_is_found() -> None:
 
 
 def test_the_config_refuses_what_cannot_work() -> None:
+    with pytest.raises(
+        ValueError,
+        match=re.escape("depth_noise.overshoot_learn_bands_m needs overshoot_learn_s > 0"),
+    ):
+        DepthNoiseConfig(overshoot_sigma_per_m=0.1, overshoot_learn_bands_m=1.5)
     with pytest.raises(
         ValueError,
         match=re.escape(
