@@ -549,7 +549,7 @@ class PaperEkf:
                 y = r.depth_m - predicted_depth
                 S = innovation_variance(h_depth.tolist(), P, R)
                 if self._gate.accept(t_ns, r.depth_m, y, S):
-                    teach = layout.scaled and teaches_scale(scale_cfg, r.depth_m, r.teaches)
+                    teach = layout.scaled and teaches_scale(scale_cfg, r.depth_m, r.teaches, (y, S))
                     corrected = self._correct_joint(x, P, h_depth, y, R, teach)
                     if corrected is None:
                         self.stats.invalid_depths += 1

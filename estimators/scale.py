@@ -18,7 +18,10 @@ from estimators.base import MAX_EGO_MPS, EstimatorStats
 from estimators.config import EstimatorConfig, ScaleConfig
 from estimators.records import Measurement
 
+TEACH_MAX_SIGMAS = 3.0  # a depth this many innovation sigmas off does not teach the scale
+
 __all__ = [
+    "TEACH_MAX_SIGMAS",
     "EgoInput",
     "TargetWatch",
     "keypoint_jacobian",
@@ -50,10 +53,23 @@ def readings_config(config: EstimatorConfig) -> EstimatorConfig:
     return config
 
 
-def teaches_scale(config: ScaleConfig, depth_used_m: float | None, teaches: bool = True) -> bool:
+def teaches_scale(
+    config: ScaleConfig,
+    depth_used_m: float | None,
+    teaches: bool = True,
+    innovation: tuple[float, float] | None = None,
+) -> bool:
     """Whether this frame may change the scale: a used depth reading within the good range,
     on a frame the guard lets teach (`Readings.teaches`: torso not tilted, keypoint judged
-    against a depth its history vouches for)."""
+    against a depth its history vouches for), and not more than `TEACH_MAX_SIGMAS` off the
+    prediction (`innovation` (y, S): the reading less the prediction, m, and its variance,
+    m^2; what the chi2 gate rejects outright, but the paper's gate, none, or a robust loss
+    lets in: a depth 14 m off 1 ms later once taught s below 0 through the keypoint's
+    linearised row)."""
+    if innovation is not None:
+        y, S = innovation
+        if not y * y <= TEACH_MAX_SIGMAS * TEACH_MAX_SIGMAS * S:
+            return False
     return teaches and depth_used_m is not None and depth_used_m <= config.teach_max_depth_m
 
 

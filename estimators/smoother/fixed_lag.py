@@ -559,10 +559,13 @@ class FixedLagSmoother:
             rows.append((h_depth, depth_var))
             self._consider_depth(h_depth, depth_var, r, float(x_pred[0]))
             if self._scaled and math.isfinite(depth_var):
-                assert r.depth_m is not None
-                teach = teaches_scale(self.config.scale, r.depth_m, r.teaches)
+                assert r.depth_m is not None and r.depth_sigma_m is not None
                 # The depth acts as a linear reading: the keypoint's linearisation point.
                 y = r.depth_m - predicted_depth
+                # A reading far off the prediction is used with its robust weight but
+                # teaches nothing (`teaches_scale`).
+                S = float(h_depth @ P_pred @ h_depth) + r.depth_sigma_m**2
+                teach = teaches_scale(self.config.scale, r.depth_m, r.teaches, (y, S))
                 corrected = correct(x_pred, P_pred, h_depth, y, depth_var)
                 if corrected is not None:
                     x_lin, P_lin = corrected

@@ -16,7 +16,7 @@ import re
 import gtsam
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
@@ -409,7 +409,7 @@ def test_the_broken_graph_really_throws_in_gtsam() -> None:
     values = gtsam.Values()
     values.insert(X(0), np.array([4.0, 0.0]))
     # gtsam 4.3.0 spells it "Indeterminate", 4.3a1 "Indeterminant".
-    with pytest.raises(RuntimeError, match="Indetermina(te|nt) linear system"):
+    with pytest.raises(RuntimeError, match=r"Indetermina(te|nt) linear system"):
         solver.update(graph, values, {X(0): 0.0})
 
 
@@ -665,6 +665,19 @@ def test_bad_config_is_rejected(options: dict[str, object], message: str) -> Non
     gate=st.sampled_from(["paper", "chi2", "none"]),
     backend=st.sampled_from(["incremental", "batch"]),
     scale=st.booleans(),
+)
+# Found by a fresh draw: a depth 14 m off the prediction 1 ms later, within the teaching
+# range, once taught the scale below 0 (TEACH_MAX_SIGMAS).
+@example(
+    frames=[
+        (1_000_000, 1.0, None, None),
+        (1_000_000, 15.0, 22.0, None),
+        (1_000_000, 1.0, 22.0, None),
+    ],
+    robust="huber",
+    gate="paper",
+    backend="batch",
+    scale=True,
 )
 def test_any_stream_gives_finite_estimates_without_recoveries(
     frames: list[tuple[int, float | None, float | None, int | None]],

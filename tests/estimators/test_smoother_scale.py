@@ -122,7 +122,10 @@ def reference_filter(
             Q[2, 2] = rw**2 * dt
             x, P = F @ x, F @ P @ F.T + Q
             if m.depth_m is not None:
-                x, P = update(x, P, e0, m.depth_m - x[0], R_d)
+                # A depth more than 3 innovation sigmas off teaches nothing (`teaches_scale`).
+                y, S = m.depth_m - x[0], P[0, 0] + R_d
+                teach = teach and y * y <= 9.0 * S
+                x, P = update(x, P, e0, y, R_d)
         if m.keypoint_m is not None:
             p, s = x[0], x[2]
             if teach:
