@@ -103,6 +103,12 @@ class DepthNoiseConfig:
         readings at its centre, with no floor; the readings' weights and the keypoint
         check keep the one slope with its floor. The overshoot's shape is not known: a
         slope fitted at 5 m does not hold at 9 m.
+    overshoot_learn_weights ("interval"): how the fit weighs a frame: "interval", by its
+        interval in seconds; "information", by its interval times its information on the
+        overshoot's variance, (sigma_0^2 x^2 / (v0 + sigma_0^2 x^2))^2 of a frame with no
+        other error (v0: the other errors' variance, the person's scale's included),
+        the prior then counting as `overshoot_learn_s` seconds of such frames: a keypoint
+        whose scale is not well taught can hide or mimic an overshoot.
     """
 
     kind: Literal["paper", "d435i"] = "paper"
@@ -117,6 +123,7 @@ class DepthNoiseConfig:
     overshoot_learn_s: float = bounded(0.0, ge=0, le=3600)
     overshoot_learn_floor: Literal["prior", "none"] = "prior"
     overshoot_learn_bands_m: float = bounded(0.0, ge=0, le=100)
+    overshoot_learn_weights: Literal["interval", "information"] = "interval"
 
     def __post_init__(self) -> None:
         tau = self.correlation_s

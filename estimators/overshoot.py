@@ -52,7 +52,13 @@ class OvershootEvidence:
         self.prior_var = config.overshoot_sigma_per_m * config.overshoot_sigma_per_m
         self.enabled = config.overshoot_learn_s > 0 and self.prior_var > 0
         self.frames = 0  # frames counted
-        self._prior_weight = config.overshoot_learn_s * REFERENCE_PAST_M**4
+        self._informed = config.overshoot_learn_weights == "information"
+        # The prior as T0 seconds of frames REFERENCE_PAST_M past the start, or (weighed by
+        # information) of frames with no other error: x^4 / (sigma_0^2 x^2)^2 = sigma_0^-4.
+        if self._informed and self.prior_var > 0:
+            self._prior_weight = config.overshoot_learn_s / (self.prior_var * self.prior_var)
+        else:
+            self._prior_weight = config.overshoot_learn_s * REFERENCE_PAST_M**4
         self._num = self._prior_weight * self.prior_var
         self._den = self._prior_weight
         # Per band of `overshoot_learn_bands_m` past the start (the variance's overshoot):
@@ -61,8 +67,10 @@ class OvershootEvidence:
         self._bands: dict[int, list[float]] = {}
 
     def _band_prior(self, index: int) -> list[float]:
-        centre = (index + 0.5) * self.band_m
-        weight = self.config.overshoot_learn_s * centre**4
+        if self._informed:
+            weight = self._prior_weight  # the same for every band
+        else:
+            weight = self.config.overshoot_learn_s * ((index + 0.5) * self.band_m) ** 4
         return [weight * self.prior_var, weight]
 
     def band_sigma_per_m(self, past_m: float) -> float:
@@ -111,7 +119,11 @@ class OvershootEvidence:
         # One-sided (the module docstring): r+ of zero-mean noise keeps half its variance.
         r = max(depth_m - keypoint_m, 0.0)
         x2 = x * x
-        num = weight * x2 * (r * r - 0.5 * (keypoint_var_m2 + depth_var_m2))
+        v0 = keypoint_var_m2 + depth_var_m2
+        if self._informed:
+            spread = v0 + self.prior_var * x2
+            weight /= spread * spread
+        num = weight * x2 * (r * r - 0.5 * v0)
         den = weight * x2 * x2
         self._num += num
         self._den += den

@@ -129,6 +129,32 @@ def test_the_variance_band_fit_by_hand() -> None:
     assert agreeing.band_sigma_per_m(2.0) == pytest.approx(PRIOR, rel=1e-12)
 
 
+def test_the_information_weights_by_hand() -> None:
+    """`overshoot_learn_weights: information`, prior 0.1 as 1 s of frames with no other
+    error: W0 = 1 / 0.1^4 = 1e4, W0 sigma0^2 = 100. The frame of `test_the_fit_by_hand`
+    (50 ms, x = 4, r = 2, other variances 0.05) weighs 0.05 / (0.05 + 0.01 * 16)^2 =
+    1.1338: num 100 + 1.1338 * 16 * 3.975, den 1e4 + 1.1338 * 256. A keypoint whose
+    untaught scale adds 0.64 m^2 weighs 0.05 / (0.69 + 0.16)^2 = 0.069, 16x less."""
+    noise = replace(_noise(), overshoot_learn_weights="information")
+    evidence = OvershootEvidence(noise)
+    evidence.add(0.05, 10.0, 8.0, 0.04, 0.01)
+    w = 0.05 / 0.21**2
+    expected = math.sqrt((100 + w * 16 * 3.975) / (1e4 + w * 256))
+    assert evidence.sigma_per_m == pytest.approx(expected, rel=1e-12)
+    untaught = OvershootEvidence(noise)
+    untaught.add(0.05, 10.0, 8.0, 0.68, 0.01)
+    w = 0.05 / 0.85**2
+    expected = math.sqrt((100 + w * 16 * (4 - 0.345)) / (1e4 + w * 256))
+    assert untaught.sigma_per_m == pytest.approx(expected, rel=1e-12)
+    # Bands: every band's prior is the same W0.
+    banded = OvershootEvidence(replace(noise, overshoot_learn_bands_m=1.5))
+    banded.add(0.05, 10.0, 8.0, 0.04, 0.01)
+    assert banded.band_sigma_per_m(3.5) == pytest.approx(
+        math.sqrt((100 + 0.05 / 0.21**2 * 16 * 3.975) / (1e4 + 0.05 / 0.21**2 * 256)), rel=1e-12
+    )
+    assert banded.band_sigma_per_m(0.5) == pytest.approx(PRIOR, rel=1e-12)
+
+
 def test_a_linear_overshoot_is_found() -> None:
     """10 s at 5-9 m of a camera reading 0.4 m per metre long past 4 m, the keypoint with 5%
     white noise: the fit finds 0.35 (the prior's second of 0.1 and the keypoint's noise in
