@@ -45,7 +45,14 @@ import numpy as np
 
 from estimators.config import EstimatorConfig
 from estimators.noise import wavy_sigma_m
-from estimators.state import FloatMatrix, FloatVector, Matrix, Vector, gain_floats
+from estimators.state import (
+    FloatMatrix,
+    FloatVector,
+    Matrix,
+    Vector,
+    gain_floats,
+    rank_two_floats,
+)
 
 __all__ = [
     "DELTA",
@@ -317,14 +324,14 @@ class ConsiderCovariance:
             hEh += hE[k] * he[k]
         kk = hEh + q
         u = [hE[i] - (Ci[0] * m0 + Ci[1] * m1 + Ci[2] * m2 - K[i] * hPm) for i, Ci in enumerate(C)]
-        self._E = _rank_two(E, K, u, kk)
+        self._E = rank_two_floats(E, K, u, kk)
         d0, d1, d2 = gc0 - hC0, gc1 - hC1, gc2 - hC2
         self._C = [
             [Ci[0] + Ki * d0, Ci[1] + Ki * d1, Ci[2] + Ki * d2] for Ci, Ki in zip(C, K, strict=True)
         ]
         # The estimator's own covariance, the Joseph form with g = P h: P - K g^T - g K^T
         # + S K K^T (as `state.correct_floats`).
-        return _rank_two(P, K, g, S)
+        return rank_two_floats(P, K, g, S)
 
     def _correct_p(
         self, P: FloatMatrix, R_filter: float, R_white: float, m: FloatVector
@@ -447,17 +454,3 @@ class ConsiderCovariance:
         if not total > 0.0:
             return R_filter
         return R_filter * max(1.0 - shared_var / total, 0.0)
-
-
-def _rank_two(M: FloatMatrix, K: FloatVector, a: FloatVector, c: float) -> FloatMatrix:
-    """M - K a^T - a K^T + c K K^T for a symmetric M, each entry once and mirrored (so
-    the result is exactly symmetric)."""
-    n = len(M)
-    out = [[0.0] * n for _ in range(n)]
-    for i in range(n):
-        Ki, ai, Mi, out_i = K[i], a[i], M[i], out[i]
-        for j in range(i, n):
-            value = Mi[j] - Ki * a[j] - ai * K[j] + c * Ki * K[j]
-            out_i[j] = value
-            out[j][i] = value
-    return out

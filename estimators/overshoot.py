@@ -128,9 +128,8 @@ class OvershootEvidence:
         self._num += num
         self._den += den
         if self.band_m > 0:
-            band = self._bands.setdefault(
-                int(x // self.band_m), self._band_prior(int(x // self.band_m))
-            )
+            index = int(x // self.band_m)
+            band = self._bands.setdefault(index, self._band_prior(index))
             band[0] += num
             band[1] += den
         self.frames += 1

@@ -44,6 +44,7 @@ __all__ = [
     "innovation_variance",
     "predict",
     "predict_floats",
+    "rank_two_floats",
 ]
 
 Vector = NDArray[np.float64]
@@ -318,15 +319,24 @@ def correct_floats(
         return None
     n = len(x)
     _, g, S, K = gain_floats(P_, h, R, frozen)
-    P_new = [[0.0] * n for _ in range(n)]
-    total = 0.0
-    for i in range(n):
-        Pi, Ki, gi = P_[i], K[i], g[i]
-        for j in range(i, n):
-            value = Pi[j] - Ki * g[j] - gi * K[j] + S * Ki * K[j]
-            P_new[i][j] = P_new[j][i] = value
-            total += value
+    P_new = rank_two_floats(P_, K, g, S)
+    total = sum([P_new[i][j] for i in range(n) for j in range(i, n)])
     x_new = [x[i] + K[i] * y for i in range(n)]
     if not math.isfinite(total + sum(x_new)):
         return None
     return x_new, P_new
+
+
+def rank_two_floats(M: FloatMatrix, K: FloatVector, a: FloatVector, c: float) -> FloatMatrix:
+    """M - K a^T - a K^T + c K K^T for a symmetric M, each entry once and mirrored (so the
+    result is exactly symmetric): with a = P h and c = S, the Joseph form of a reading with
+    any gain K (`correct_floats`)."""
+    n = len(M)
+    out = [[0.0] * n for _ in range(n)]
+    for i in range(n):
+        Ki, ai, Mi, out_i = K[i], a[i], M[i], out[i]
+        for j in range(i, n):
+            value = Mi[j] - Ki * a[j] - ai * K[j] + c * Ki * K[j]
+            out_i[j] = value
+            out[j][i] = value
+    return out
