@@ -72,7 +72,7 @@ def _raise_on_signals() -> dict[int, Any]:
     """SIGINT and SIGTERM raise `Interrupted` in the main thread (once: a second one during
     the clean-up is ignored, so that it cannot cut a bag's closing short). Returns the
     handlers they replaced. Off the main thread (a test runner's worker) nothing changes."""
-    from cbgraph.errors import Interrupted
+    from cbgraph.errors import deliver_interrupt
 
     if threading.current_thread() is not threading.main_thread():
         return {}
@@ -80,7 +80,7 @@ def _raise_on_signals() -> dict[int, Any]:
     def handler(signum: int, _frame: Any) -> None:
         for s in _SIGNALS:
             signal.signal(s, signal.SIG_IGN)
-        raise Interrupted(signum)
+        deliver_interrupt(signum)  # raises `Interrupted`, at the latest after a held block
 
     return {s: signal.signal(s, handler) for s in _SIGNALS}
 

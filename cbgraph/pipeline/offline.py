@@ -27,7 +27,7 @@ from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
 
-from cbgraph.errors import InputError
+from cbgraph.errors import InputError, interrupts_held
 from cbgraph.io.csv_files import float_cell
 from cbgraph.io.json_files import write_json
 from cbgraph.sinks.tables import TableRow, paper_table, write_table_csv
@@ -173,9 +173,16 @@ class _Outputs:
         return handle
 
     def output(self, out: LoopOutput) -> None:
-        """One frame's rows in every file (a sink of the frame loop)."""
+        """One frame's rows in every file (a sink of the frame loop), whole: a SIGTERM
+        waits until they are written (`interrupts_held`), so that frames.csv, the estimate
+        files and the summary's count agree."""
         if out.frame_t_ns is None or out.measurement is None:
             return  # no frame (a lockstep feed never waits); nothing to write
+        with interrupts_held():
+            self._write(out)
+
+    def _write(self, out: LoopOutput) -> None:
+        assert out.frame_t_ns is not None and out.measurement is not None
         t_ns, m, report = out.frame_t_ns, out.measurement, out.report
         if out.reason == "corrupt_frame":
             self.corrupt.append(f"frame {t_ns} ns: {out.message}")
