@@ -213,6 +213,9 @@ class DepthSamplingConfig:
     min_m, max_m: valid range, metres (D435: about 0.26 m minimum).
     statistic: `mean` (the paper), `median` or `trimmed_mean` (`trim_fraction` each end).
     min_valid: fewer valid samples than this gives no depth reading (counted).
+    min_valid_share: nor fewer than this share of the line's samples inside the image
+        (0: off). The sensor's 0 is both a hole and "beyond range", so a line mostly
+        without depth keeps a censored minority (`shline.unreadable`).
     sigma: `samples` (spread + sensor model, see `depth_sigma_from_samples`), `mixture`
         (and a second cluster of samples as a possible truth: a reflection, the
         background), or `none`
@@ -233,6 +236,7 @@ class DepthSamplingConfig:
     statistic: DepthStatistic = "median"
     trim_fraction: float = bounded(0.1, ge=0, lt=0.5)
     min_valid: int = bounded(10, ge=1, le=100_000)
+    min_valid_share: float = bounded(0.0, ge=0, le=1)
     sigma: Literal["samples", "mixture", "none"] = "samples"
     second_surface: bool = False
     surface_gap_sigma: float = bounded(4.0, gt=0, le=1e3)

@@ -27,6 +27,7 @@ from cbgraph.frontend.shline import (
     depth_reading,
     sample_depth_along_line,
     sh_line_from_keypoints,
+    unreadable,
 )
 from estimators.config import DepthNoiseConfig
 from estimators.records import Measurement
@@ -219,7 +220,7 @@ class MeasurementBuilder:
             if reading is None:
                 reason = (
                     f"{samples.n_valid} valid depth samples of {samples.n_total} "
-                    f"(fewer than min_valid {d.min_valid}; {samples.n_zero} zero, "
+                    f"({unreadable(samples, d)}; {samples.n_zero} zero, "
                     f"{samples.n_out_of_range} out of range, {samples.n_outside} outside)"
                 )
             else:

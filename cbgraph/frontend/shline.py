@@ -412,14 +412,29 @@ class DepthReading:
     alt_sigma_m: float | None = None
 
 
+def unreadable(samples: DepthSamples, config: DepthSamplingConfig) -> str | None:
+    """Why `samples` give no depth reading under the `frontend.depth` config, or None.
+
+    Fewer than `min_valid` valid samples, or fewer than `min_valid_share` of the samples
+    inside the image: the sensor returns 0 beyond its range as in a hole, so when most of
+    the line has no depth the valid samples are a censored minority (the near tail, a
+    reflection) whose median is not the line's."""
+    if samples.n_valid < config.min_valid:
+        return f"fewer than min_valid {config.min_valid}"
+    seen = samples.n_total - samples.n_outside
+    if samples.n_valid < config.min_valid_share * seen:
+        return f"under min_valid_share {config.min_valid_share:g} of the {seen} in the image"
+    return None
+
+
 def depth_reading(
     samples: DepthSamples, config: DepthSamplingConfig, noise: DepthNoiseConfig
 ) -> DepthReading | None:
-    """The depth reading of `samples` under the `frontend.depth` config (None with fewer
-    than `min_valid` valid samples). With `second_surface` and two surfaces found
+    """The depth reading of `samples` under the `frontend.depth` config (None when
+    `unreadable` says why). With `second_surface` and two surfaces found
     (`split_surfaces`) the reading is the larger surface's statistic and sigma, the smaller
     one's the alternative; otherwise the statistic over every sample."""
-    if samples.n_valid < config.min_valid:
+    if unreadable(samples, config) is not None:
         return None
     value = samples.statistic(config.statistic, config.trim_fraction)
     if value is None:

@@ -89,6 +89,25 @@ def test_all_zero_depth_keeps_the_keypoint_half() -> None:
     )
 
 
+def test_a_torso_mostly_beyond_range_gives_no_depth_reading() -> None:
+    # The line runs x = 320 from row 150 to 250 (101 samples); the sensor returns 0 (beyond
+    # range) on all but its top 30 rows, which read a near reflection at 4 m.
+    depth = np.zeros((480, 640))
+    depth[150:180, 320] = 4.0
+    on = MeasurementBuilder(FrontendConfig(depth=DepthSamplingConfig(min_valid_share=0.5)), K)
+    r = on.build(7, person(), depth)
+    assert r.measurement.depth_m is None and r.measurement.depth_valid_count == 30
+    assert r.measurement.keypoint_m == pytest.approx(2.5)
+    assert r.depth_reason == (
+        "30 valid depth samples of 101 (under min_valid_share 0.5 of the 101 in the image; "
+        "71 zero, 0 out of range, 0 outside)"
+    )
+    assert on.counters.depth_missing == 1
+    # Off, the 30 near samples are the reading.
+    off = MeasurementBuilder(FrontendConfig(), K).build(7, person(), depth)
+    assert off.measurement.depth_m == pytest.approx(4.0)
+
+
 def test_depth_of_another_size_is_refused() -> None:
     b = MeasurementBuilder(FrontendConfig(), K)
     with pytest.raises(

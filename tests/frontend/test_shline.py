@@ -21,6 +21,7 @@ from cbgraph.frontend.shline import (
     sample_depth_along_line,
     sh_line_from_keypoints,
     split_surfaces,
+    unreadable,
 )
 from estimators.config import DepthNoiseConfig
 
@@ -318,6 +319,24 @@ def test_depth_reading_of_two_surfaces() -> None:
     assert depth_reading(t, cfg, d435) == DepthReading(2.6, None, 2.0, None)
     few = DepthSamplingConfig(second_surface=True, min_valid=11)
     assert depth_reading(t, few, d435) is None
+
+
+def test_a_line_mostly_without_depth_is_unreadable() -> None:
+    # 12 valid of 30 samples, 10 of them outside the image: 12 of the 20 inside (60%).
+    s = DepthSamples(np.full(12, 5.0), 30, 10, 8, 0, 0)
+    half = DepthSamplingConfig(min_valid_share=0.5)
+    assert unreadable(s, half) is None
+    assert depth_reading(s, half, DepthNoiseConfig(kind="d435i")) is not None
+    most = DepthSamplingConfig(min_valid_share=0.61)
+    assert unreadable(s, most) == "under min_valid_share 0.61 of the 20 in the image"
+    assert depth_reading(s, most, DepthNoiseConfig(kind="d435i")) is None
+    # Off (the code's default): a censored minority still reads; min_valid is checked first.
+    assert unreadable(s, DepthSamplingConfig()) is None
+    assert unreadable(s, DepthSamplingConfig(min_valid=13, min_valid_share=0.9)) == (
+        "fewer than min_valid 13"
+    )
+    # Every sample outside the image and none valid: min_valid speaks, never a division.
+    assert unreadable(DepthSamples(np.empty(0), 5, 5, 0, 0, 0), half) == "fewer than min_valid 10"
 
 
 @settings(max_examples=60, deadline=None)
