@@ -103,6 +103,10 @@ class DepthNoiseConfig:
         readings at its centre, with no floor; the readings' weights and the keypoint
         check keep the one slope with its floor. The overshoot's shape is not known: a
         slope fitted at 5 m does not hold at 9 m.
+    overshoot_learn_bands_grow (false): with `overshoot_learn_bands_m`, no band's sigma
+        below a nearer band's fit: the overshoot per metre past the start grows with range
+        (the paper: its error "increases exponentially"; every convex shape), so what a
+        nearer band has seen stands for a farther one before it has its own readings.
     overshoot_learn_weights ("interval"): how the fit weighs a frame: "interval", by its
         interval in seconds; "information", by its interval times its information on the
         overshoot's variance, (sigma_0^2 x^2 / (v0 + sigma_0^2 x^2))^2 of a frame with no
@@ -123,6 +127,7 @@ class DepthNoiseConfig:
     overshoot_learn_s: float = bounded(0.0, ge=0, le=3600)
     overshoot_learn_floor: Literal["prior", "none"] = "prior"
     overshoot_learn_bands_m: float = bounded(0.0, ge=0, le=100)
+    overshoot_learn_bands_grow: bool = False
     overshoot_learn_weights: Literal["interval", "information"] = "interval"
 
     def __post_init__(self) -> None:
@@ -139,6 +144,10 @@ class DepthNoiseConfig:
             )
         if bands > 0 and not learn > 0:
             raise ValueError("depth_noise.overshoot_learn_bands_m needs overshoot_learn_s > 0")
+        if self.overshoot_learn_bands_grow and not bands > 0:
+            raise ValueError(
+                "depth_noise.overshoot_learn_bands_grow needs overshoot_learn_bands_m > 0"
+            )
         if learn > 0 and not self.overshoot_sigma_per_m > 0:
             raise ValueError(
                 "depth_noise.overshoot_learn_s needs overshoot_sigma_per_m > 0 (the prior it "

@@ -65,6 +65,7 @@ class OvershootEvidence:
         # [num, den] by band index, each starting from the prior at the band's centre.
         self.band_m = config.overshoot_learn_bands_m if self.enabled else 0.0
         self._bands: dict[int, list[float]] = {}
+        self._grows = config.overshoot_learn_bands_grow
 
     def _band_prior(self, index: int) -> list[float]:
         if self._informed:
@@ -76,12 +77,19 @@ class OvershootEvidence:
     def band_sigma_per_m(self, past_m: float) -> float:
         """The overshoot's sigma per metre `past_m` past the start for the reported
         variance: the fit of that band alone, no floor (`overshoot_learn_bands_m`; 0: the
-        one slope, `sigma_per_m`)."""
+        one slope, `sigma_per_m`), and with `overshoot_learn_bands_grow` at least every
+        nearer band's fit."""
         if not self.band_m > 0 or not past_m > 0:
             return self.sigma_per_m
         index = int(past_m // self.band_m)
         num, den = self._bands.get(index) or self._band_prior(index)
-        return math.sqrt(max(num / den, 0.0))
+        fit = num / den
+        if self._grows:
+            # The overshoot per metre grows with range: no band below a nearer band's fit.
+            for near, (n_num, n_den) in self._bands.items():
+                if near < index:
+                    fit = max(fit, n_num / n_den)
+        return math.sqrt(max(fit, 0.0))
 
     @property
     def sigma_per_m(self) -> float:

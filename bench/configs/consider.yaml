@@ -4,7 +4,7 @@
 # (estimators/consider.py), for the development worlds and the follow tuning seeds:
 #   python bench/held_out.py --development --config bench/configs/consider.yaml
 #   python bench/follow.py --first-seed 4 --config bench/configs/consider.yaml
-extends: default
+extends: overshoot_prior.yaml
 estimator:
   depth_noise:
     correlation_s: 0.0   # as measured: before default.yaml's 1 s

@@ -3,7 +3,7 @@
 # seeds:
 #   python bench/held_out.py --development --config bench/configs/consider_scale.yaml
 #   python bench/follow.py --first-seed 4 --config bench/configs/consider_scale.yaml
-extends: default
+extends: overshoot_prior.yaml
 estimator:
   depth_noise:
     correlation_s: 0.0   # as measured: before default.yaml's 1 s

@@ -1,7 +1,7 @@
 # default.yaml with Algorithm 1's S-H derivative filter, with a 3-sigma noise allowance.
 # For measuring the filter's effect:
 #   python bench/held_out.py --development --config bench/configs/default_sh_filter.yaml
-extends: default
+extends: overshoot_prior.yaml
 estimator:
   depth_noise:
     correlation_s: 0.0   # as measured: before default.yaml's 1 s

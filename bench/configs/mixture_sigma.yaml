@@ -1,7 +1,7 @@
 # default.yaml with `frontend.depth.sigma: mixture` (a second cluster of depth samples along
 # the S-H line counts as a possible truth: reflection spikes, the background). Its effect:
 #   python bench/held_out.py --development --config bench/configs/mixture_sigma.yaml
-extends: default
+extends: overshoot_prior.yaml
 frontend:
   depth:
     sigma: mixture

@@ -1,7 +1,7 @@
 # default.yaml reading one surface per line (no `frontend.depth.second_surface`): the front
 # end before the two surfaces, for comparison on the development worlds:
 #   python bench/held_out.py --development --config bench/configs/one_surface.yaml
-extends: default
+extends: overshoot_prior.yaml
 frontend:
   depth:
     second_surface: false

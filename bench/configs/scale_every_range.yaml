@@ -1,7 +1,7 @@
 # default.yaml with the person's scale estimated and taught by depth at every range
 # (docs/depth-bias.md, docs/scale-and-ego.md), for the development worlds:
 #   python bench/held_out.py --development --config bench/configs/scale_every_range.yaml
-extends: default
+extends: overshoot_prior.yaml
 estimator:
   depth_noise:
     correlation_s: 0.0   # as measured: before default.yaml's 1 s

@@ -54,10 +54,19 @@ estimator:
     # 0.90 / 0.78 / 1.58 / 1.04 / 1.19 / 1.48.
     correlation_s: 1.0
     # The overshoot's sigma learnt from the depth reading longer than the calibrated
-    # keypoint past 4 m (estimators/overshoot.py): lower RMSE in every scenario on the
-    # development seeds, but the indoor ones over-covered (98.2% within 2 sigma), so off by
-    # the rule of docs/depth-bias.md.
-    overshoot_learn_s: 0.0
+    # keypoint past 4 m (estimators/overshoot.py), the prior above counting as 1 s of
+    # readings; each frame weighed by its information on it (a keypoint whose scale is not
+    # yet taught can hide or mimic an overshoot); the reported variance's overshoot fitted
+    # per 1.5 m band, no band below a nearer one's fit (the overshoot grows with range).
+    # Chosen by the rule of docs/depth-bias.md ("How a setting is chosen") on development
+    # seeds 0-9 (bench/configs/overshoot_learn_bands_grow.yaml): smoother RMSE 16.71 /
+    # 13.65 / 13.33 / 37.49 / 45.03 / 52.18 -> 12.31 / 9.98 / 11.09 / 35.25 / 44.02 / 51.39
+    # cm, 5 scenarios within issue 14's NEES and 2-sigma bounds as before, the unbiased
+    # families +0.1% / 0%.
+    overshoot_learn_s: 1.0
+    overshoot_learn_weights: information
+    overshoot_learn_bands_m: 1.5
+    overshoot_learn_bands_grow: true
   keypoint_noise:
     kind: proportional
     relative: 0.06

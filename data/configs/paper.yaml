@@ -26,6 +26,10 @@ estimator:
     kind: paper
     paper_variance_m2: 0.018
     overshoot_sigma_per_m: 0.0   # beyond the paper (the overshoot's uncertainty): off
+    overshoot_learn_s: 0.0       # beyond the paper (the overshoot's sigma learnt): off
+    overshoot_learn_weights: interval
+    overshoot_learn_bands_m: 0.0
+    overshoot_learn_bands_grow: false
   keypoint_noise:
     kind: proportional
     relative: 0.06

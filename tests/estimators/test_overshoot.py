@@ -129,6 +129,40 @@ def test_the_variance_band_fit_by_hand() -> None:
     assert agreeing.band_sigma_per_m(2.0) == pytest.approx(PRIOR, rel=1e-12)
 
 
+def test_a_band_grows_from_the_nearer_bands_fit() -> None:
+    """`overshoot_learn_bands_grow`: the frames of `test_the_variance_band_fit_by_hand` in
+    band 1 (0.6 m long at x = 2) raise every farther band to band 1's fit before it has
+    readings of its own, and leave the nearer band 0 at the prior. A farther band that
+    learns more keeps its own; one that sees the sensors agree stays at band 1's."""
+    noise = replace(_noise(), overshoot_learn_bands_m=1.5, overshoot_learn_bands_grow=True)
+    evidence = OvershootEvidence(noise)
+    for _ in range(30):
+        evidence.add(1 / 30, 6.6, 6.0, 0.0, 0.0)
+    w0 = 2.25**4
+    band1 = math.sqrt((w0 * PRIOR**2 + 4 * 0.36) / (w0 + 16))
+    assert evidence.band_sigma_per_m(2.9) == pytest.approx(band1, rel=1e-12)
+    assert evidence.band_sigma_per_m(4.0) == pytest.approx(band1, rel=1e-12)
+    assert evidence.band_sigma_per_m(9.0) == pytest.approx(band1, rel=1e-12)
+    assert evidence.band_sigma_per_m(1.4) == pytest.approx(PRIOR, rel=1e-12)
+    # Band 2 (3-4.5 m past, prior at x = 3.75) sees 1 s of a 2 m overshoot at x = 4.
+    w2 = 3.75**4
+    for _ in range(30):
+        evidence.add(1 / 30, 10.0, 8.0, 0.0, 0.0)
+    band2 = math.sqrt((w2 * PRIOR**2 + 16 * 4.0) / (w2 + 256))
+    assert band2 > band1
+    assert evidence.band_sigma_per_m(4.0) == pytest.approx(band2, rel=1e-12)
+    agreeing = OvershootEvidence(noise)
+    for _ in range(30):
+        agreeing.add(1 / 30, 6.6, 6.0, 0.0, 0.0)
+        agreeing.add(1 / 30, 8.0, 8.0, 0.0, 0.0)
+    assert agreeing.band_sigma_per_m(4.0) == pytest.approx(band1, rel=1e-12)
+    # Off, the agreeing band falls below both.
+    alone = OvershootEvidence(replace(noise, overshoot_learn_bands_grow=False))
+    for _ in range(30):
+        alone.add(1 / 30, 8.0, 8.0, 0.0, 0.0)
+    assert alone.band_sigma_per_m(4.0) == pytest.approx(PRIOR * math.sqrt(w2 / (w2 + 256)))
+
+
 def test_the_information_weights_by_hand() -> None:
     """`overshoot_learn_weights: information`, prior 0.1 as 1 s of frames with no other
     error: W0 = 1 / 0.1^4 = 1e4, W0 sigma0^2 = 100. The frame of `test_the_fit_by_hand`
@@ -175,6 +209,13 @@ def test_the_config_refuses_what_cannot_work() -> None:
         match=re.escape("depth_noise.overshoot_learn_bands_m needs overshoot_learn_s > 0"),
     ):
         DepthNoiseConfig(overshoot_sigma_per_m=0.1, overshoot_learn_bands_m=1.5)
+    with pytest.raises(
+        ValueError,
+        match=re.escape("depth_noise.overshoot_learn_bands_grow needs overshoot_learn_bands_m > 0"),
+    ):
+        DepthNoiseConfig(
+            overshoot_sigma_per_m=0.1, overshoot_learn_s=1.0, overshoot_learn_bands_grow=True
+        )
     with pytest.raises(
         ValueError,
         match=re.escape(
