@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import ClassVar, NamedTuple, Protocol, runtime_checkable
 
 from estimators.config import EstimatorConfig, KeypointCheckConfig
+from estimators.edge import EdgeEvidence
 from estimators.errors import StampError
 from estimators.noise import depth_sigma_m, keypoint_sigma_m, with_overshoot_sigma_m
 from estimators.overshoot import OvershootEvidence
@@ -276,6 +277,10 @@ class MeasurementGuard:
         # The overshoot's sigma per metre this frame's readings were given (the learnt one
         # with `depth_noise.overshoot_learn_s`): the consider analysis takes the same.
         self.overshoot_sigma_per_m = config.depth_noise.overshoot_sigma_per_m
+        self.edge = EdgeEvidence(config.depth_noise)
+        # The lasting extra sigma this frame's depth was given near a side of the image
+        # (`depth_noise.edge_band_fraction`): the consider analysis carries it as wavy.
+        self.edge_sigma_m = 0.0
 
     def admit(self, t_ns: int) -> float | None:
         if isinstance(t_ns, bool) or not isinstance(t_ns, int):
@@ -313,6 +318,7 @@ class MeasurementGuard:
         cfg = self.config
         measurement = self.plausible(measurement)
         per_m = self.overshoot_sigma_per_m = self.overshoot.sigma_per_m
+        edge_sigma = self.edge_sigma_m = self.edge.sigma_m(measurement.edge_fraction)
         keypoint_m = measurement.keypoint_m
         kp_sigma: float | None = None
         if measurement.has_keypoint:
@@ -344,6 +350,9 @@ class MeasurementGuard:
                 check_d_sigma = with_overshoot_sigma_m(cfg.depth_noise, depth_m, d_sigma, per_m)
                 if not cfg.depth_bias.enabled:
                     d_sigma = check_d_sigma
+                if edge_sigma > 0:
+                    d_sigma = math.hypot(d_sigma, edge_sigma)
+                    check_d_sigma = math.hypot(check_d_sigma, edge_sigma)
             if depth_m is not None and d_sigma is not None and check_d_sigma is not None:
                 depth_m, d_sigma, check_d_sigma = self._surface(
                     measurement, depth_m, d_sigma, check_d_sigma
@@ -377,37 +386,45 @@ class MeasurementGuard:
                 keypoint_m, kp_sigma = None, None
         teaches = depth_trusted and not _tilted(measurement, cfg.scale.teach_max_width_ratio)
         if (
-            self.overshoot.enabled
+            (self.overshoot.enabled or self.edge.enabled)
             and teaches
             and check_m is not None
             and check_sigma is not None
             and depth_m is not None
             and check_d_sigma is not None
         ):
-            self._overshoot_evidence(depth_m, check_d_sigma, check_m, check_sigma, keypoint_scale)
+            self._evidence(
+                measurement, depth_m, check_d_sigma, check_m, check_sigma, keypoint_scale
+            )
         return Readings(keypoint_m, kp_sigma, depth_m, d_sigma, teaches)
 
-    def _overshoot_evidence(
+    def _evidence(
         self,
+        measurement: Measurement,
         depth_m: float,
         check_sigma_m: float,
         keypoint_m: float,
         keypoint_sigma_m: float,
         keypoint_scale: tuple[float, float] | None,
     ) -> None:
-        """Count one frame in `overshoot` (before the keypoint check's verdict: a keypoint
-        the check drops for disagreeing with an overshooting depth is the evidence): the
-        depth's variance without the overshoot's share of `check_sigma_m`, the keypoint's
-        with the scale's prior where the state does not calibrate it."""
+        """Count one frame in `overshoot` and `edge` (before the keypoint check's verdict: a
+        keypoint the check drops for disagreeing with an overshooting depth is the
+        evidence): the depth's variance without the overshoot's and the side's shares of
+        `check_sigma_m`, the keypoint's with the scale's prior where the state does not
+        calibrate it."""
         cfg = self.config
         past = depth_m - cfg.depth_noise.overshoot_start_m
-        depth_var = check_sigma_m * check_sigma_m
+        depth_var = check_sigma_m * check_sigma_m - self.edge_sigma_m * self.edge_sigma_m
         if past > 0:
-            depth_var = max(depth_var - (self.overshoot_sigma_per_m * past) ** 2, 0.0)
+            depth_var -= (self.overshoot_sigma_per_m * past) ** 2
+        depth_var = max(depth_var, 0.0)
         keypoint_var = keypoint_sigma_m * keypoint_sigma_m
         if keypoint_scale is None:
             keypoint_var += (keypoint_m * cfg.scale.initial_sigma) ** 2
         self.overshoot.add(self._dt_s, depth_m, keypoint_m, keypoint_var, depth_var)
+        self.edge.add(
+            self._dt_s, measurement.edge_fraction, depth_m, keypoint_m, keypoint_var, depth_var
+        )
 
     def _surface(
         self, measurement: Measurement, depth_m: float, sigma_m: float, check_sigma_m: float
@@ -436,6 +453,9 @@ class MeasurementGuard:
         alt_check = with_overshoot_sigma_m(
             cfg.depth_noise, alt_m, alt_sigma, self.overshoot_sigma_per_m
         )
+        if self.edge_sigma_m > 0:
+            alt_check = math.hypot(alt_check, self.edge_sigma_m)
+            alt_sigma = math.hypot(alt_sigma, self.edge_sigma_m)
         vouched = history.consistent(t_ns, depth_m, check_sigma_m)
         if vouched == history.consistent(t_ns, alt_m, alt_check):
             # Both (or neither): the history's rate allowance spans several frames, so a
@@ -517,11 +537,12 @@ class MeasurementGuard:
 
     def reset(self, *, keep_stamp: bool = False) -> None:
         """Forget the depth history and, unless `keep_stamp` (a new track of the same
-        camera), the last admitted stamp and the overshoot's evidence."""
+        camera), the last admitted stamp and the overshoot's and the edge's evidence."""
         if not keep_stamp:
             self.last_t_ns = None
             self._dt_s = None
             self.overshoot.reset()
+            self.edge.reset()
         if self._depth_history is not None:
             self._depth_history.clear()
         self._dropping = False

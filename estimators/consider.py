@@ -128,6 +128,10 @@ class ConsiderCovariance:
         # (`depth_noise.overshoot_learn_bands_m`): a reading's b column is then scaled by
         # band_sigma(past) / sigma_b, the error it had as known when it was applied.
         self.band_sigma: Callable[[float], float] | None = None
+        # This frame's lasting extra depth sigma near a side of the image, m
+        # (`depth_noise.edge_band_fraction`), set by the estimator from its guard: the wavy
+        # error's sensitivity grows by it in quadrature.
+        self.edge_sigma_m = 0.0
 
     @property
     def active(self) -> bool:
@@ -413,13 +417,15 @@ class ConsiderCovariance:
     ) -> FloatVector:
         """m of a depth reading `depth_m` of sigma `sigma_m` at distance `p_m` (c = [delta,
         b, u]): (p - start)+ on b; on u the wavy error's sigma at `depth_m`
-        (`estimators.noise.wavy_sigma_m`, at most `sigma_m`; `depth_m` None: at `p_m`),
-        where u is considered."""
+        (`estimators.noise.wavy_sigma_m`, with this frame's `edge_sigma_m` in quadrature,
+        at most `sigma_m`; `depth_m` None: at `p_m`), where u is considered."""
         start = config.depth_noise.overshoot_start_m
         wavy = 0.0
         if self._var_c[WAVY] > 0.0:
             at_m = p_m if depth_m is None else depth_m
             wavy = wavy_sigma_m(config.depth_noise, at_m)
+            if self.edge_sigma_m > 0.0:
+                wavy = math.hypot(wavy, self.edge_sigma_m)
             if sigma_m is not None:
                 wavy = min(wavy, sigma_m)
         past = max(p_m - start, 0.0)

@@ -272,6 +272,7 @@ class PaperEkf:
                 self.config.scale.initial_sigma,
             )
         readings = self._guard.readings(measurement, keypoint_scale)
+        self._consider.edge_sigma_m = self._guard.edge_sigma_m
         self._consider.set_overshoot_sigma(self._guard.overshoot_sigma_per_m)
         travel_m = 0.0 if self._ego is None else self._ego.displacement_m(measurement, dt_s)
         if readings.depth_m is not None or readings.keypoint_m is not None:

@@ -49,6 +49,9 @@ class Measurement:
         track_id: tracker id of the target, if tracked.
         ego_velocity_mps: the drone's own velocity along the camera axis, m/s (positive
             moves the camera away from the person), if known.
+        edge_fraction: how far the S-H line's midpoint lies from the nearer side (left or
+            right) of the image, a share of its width, 0 (at the side) to 0.5 (centre), if
+            known: the depth reads worse near the sides (`depth_noise.edge_band_fraction`).
     """
 
     t_ns: int
@@ -64,6 +67,7 @@ class Measurement:
     shoulder_width_px: float | None = None
     depth_alt_m: float | None = None
     depth_alt_sigma_m: float | None = None
+    edge_fraction: float | None = None
 
     @property
     def has_keypoint(self) -> bool:

@@ -10,3 +10,4 @@ estimator:
     overshoot_learn_weights: interval
     overshoot_learn_bands_m: 0.0
     overshoot_learn_bands_grow: false
+    edge_band_fraction: 0.0

@@ -25,6 +25,7 @@ from cbgraph.frontend.shline import (
     ShLine,
     ShLineMissing,
     depth_reading,
+    edge_fraction,
     sample_depth_along_line,
     sh_line_from_keypoints,
     unreadable,
@@ -300,6 +301,7 @@ class MeasurementBuilder:
             shoulder_width_px=a.line.shoulder_width_px,
             depth_alt_m=a.depth_alt_m,
             depth_alt_sigma_m=a.depth_alt_sigma_m,
+            edge_fraction=edge_fraction(a.line, self.intrinsics.width_px),
         )
         return FrameReport(m, a)
 

@@ -399,6 +399,13 @@ def split_surfaces(
     )
 
 
+def edge_fraction(line: ShLine, width_px: int) -> float:
+    """`Measurement.edge_fraction` of `line` in an image `width_px` wide: its midpoint's
+    distance from the nearer side, a share of the width (0..0.5; 0 beyond a side)."""
+    x = 0.5 * (line.shoulder_xy_px[0] + line.hip_xy_px[0])
+    return float(min(max(min(x, width_px - x) / width_px, 0.0), 0.5))
+
+
 @dataclass(frozen=True, slots=True)
 class DepthReading:
     """One frame's depth reading, metres: the configured statistic and its sigma (None:

@@ -29,6 +29,7 @@ from cbgraph.frontend.shline import (
     ShLine,
     ShLineMissing,
     depth_reading,
+    edge_fraction,
     sample_depth_along_line,
     sh_line_from_keypoints,
 )
@@ -402,6 +403,7 @@ def _measure(
         track_id=TRACK_ID,
         ego_velocity_mps=ego_velocity_mps,
         shoulder_width_px=line.shoulder_width_px,
+        edge_fraction=edge_fraction(line, camera.width_px),
     )
 
 

@@ -67,6 +67,13 @@ estimator:
     overshoot_learn_weights: information
     overshoot_learn_bands_m: 1.5
     overshoot_learn_bands_grow: true
+    # The depth's lasting error within 10% of the image's width from either side, learnt
+    # from its disagreement with the calibrated keypoint (estimators/edge.py; the prior 0 m
+    # as 1 s at a side), carried in the variance with the wavy error. Development seeds 0-9
+    # (bench/configs/edge_learn.yaml, by the rule of docs/depth-bias.md): lateral NEES 1.47
+    # -> 1.38 (93.1 -> 93.4% within 2 sigma), 2-4 m 1.06 -> 0.99, every RMSE unchanged.
+    edge_band_fraction: 0.1
+    edge_learn_s: 1.0
   keypoint_noise:
     kind: proportional
     relative: 0.06

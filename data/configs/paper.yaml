@@ -30,6 +30,7 @@ estimator:
     overshoot_learn_weights: interval
     overshoot_learn_bands_m: 0.0
     overshoot_learn_bands_grow: false
+    edge_band_fraction: 0.0      # beyond the paper (the depth's error near the sides): off
   keypoint_noise:
     kind: proportional
     relative: 0.06

@@ -15,6 +15,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from numpy.typing import NDArray
 
 from estimators.config import (
@@ -42,6 +44,12 @@ def _noise(learn_s: float = 1.0) -> DepthNoiseConfig:
         overshoot_sigma_per_m=PRIOR,
         overshoot_learn_s=learn_s,
     )
+
+
+def _second_of(evidence: OvershootEvidence, depth_m: float, keypoint_m: float) -> None:
+    """1 s of frames at 30 Hz reading `depth_m` and `keypoint_m`, other variances 0."""
+    for _ in range(30):
+        evidence.add(1 / 30, depth_m, keypoint_m, 0.0, 0.0)
 
 
 def test_the_fit_by_hand() -> None:
@@ -94,8 +102,7 @@ def test_without_a_floor_agreement_lowers_the_sigma() -> None:
         OvershootEvidence(replace(noise, overshoot_learn_floor="none")),
     ]
     for evidence in evidences:
-        for _ in range(30):
-            evidence.add(1 / 30, 7.0, 7.0, 0.0, 0.0)
+        _second_of(evidence, 7.0, 7.0)
     assert evidences[0].sigma_per_m == PRIOR
     assert evidences[1].sigma_per_m == pytest.approx(PRIOR / math.sqrt(2.0), rel=1e-12)
 
@@ -107,8 +114,7 @@ def test_the_variance_band_fit_by_hand() -> None:
     + 4 * 0.36, den = 25.6289 + 16. The other bands keep the prior, with no
     floor below it; the one slope (for the weights) sees the same frames with W0 = 81."""
     evidence = OvershootEvidence(replace(_noise(), overshoot_learn_bands_m=1.5))
-    for _ in range(30):
-        evidence.add(1 / 30, 6.6, 6.0, 0.0, 0.0)
+    _second_of(evidence, 6.6, 6.0)
     w0 = 2.25**4
     expected = math.sqrt((w0 * PRIOR**2 + 4 * 0.36) / (w0 + 16))
     assert evidence.band_sigma_per_m(2.9) == pytest.approx(expected, rel=1e-12)
@@ -119,8 +125,7 @@ def test_the_variance_band_fit_by_hand() -> None:
     )
     # Agreement lowers a band below the prior (no floor there), not the one slope.
     agreeing = OvershootEvidence(replace(_noise(), overshoot_learn_bands_m=1.5))
-    for _ in range(30):
-        agreeing.add(1 / 30, 6.0, 6.0, 0.0, 0.0)
+    _second_of(agreeing, 6.0, 6.0)
     assert agreeing.band_sigma_per_m(2.0) == pytest.approx(
         PRIOR * math.sqrt(w0 / (w0 + 16)), rel=1e-12
     )
@@ -136,8 +141,7 @@ def test_a_band_grows_from_the_nearer_bands_fit() -> None:
     learns more keeps its own; one that sees the sensors agree stays at band 1's."""
     noise = replace(_noise(), overshoot_learn_bands_m=1.5, overshoot_learn_bands_grow=True)
     evidence = OvershootEvidence(noise)
-    for _ in range(30):
-        evidence.add(1 / 30, 6.6, 6.0, 0.0, 0.0)
+    _second_of(evidence, 6.6, 6.0)
     w0 = 2.25**4
     band1 = math.sqrt((w0 * PRIOR**2 + 4 * 0.36) / (w0 + 16))
     assert evidence.band_sigma_per_m(2.9) == pytest.approx(band1, rel=1e-12)
@@ -146,21 +150,46 @@ def test_a_band_grows_from_the_nearer_bands_fit() -> None:
     assert evidence.band_sigma_per_m(1.4) == pytest.approx(PRIOR, rel=1e-12)
     # Band 2 (3-4.5 m past, prior at x = 3.75) sees 1 s of a 2 m overshoot at x = 4.
     w2 = 3.75**4
-    for _ in range(30):
-        evidence.add(1 / 30, 10.0, 8.0, 0.0, 0.0)
+    _second_of(evidence, 10.0, 8.0)
     band2 = math.sqrt((w2 * PRIOR**2 + 16 * 4.0) / (w2 + 256))
     assert band2 > band1
     assert evidence.band_sigma_per_m(4.0) == pytest.approx(band2, rel=1e-12)
     agreeing = OvershootEvidence(noise)
-    for _ in range(30):
-        agreeing.add(1 / 30, 6.6, 6.0, 0.0, 0.0)
-        agreeing.add(1 / 30, 8.0, 8.0, 0.0, 0.0)
+    _second_of(agreeing, 6.6, 6.0)
+    _second_of(agreeing, 8.0, 8.0)
     assert agreeing.band_sigma_per_m(4.0) == pytest.approx(band1, rel=1e-12)
     # Off, the agreeing band falls below both.
     alone = OvershootEvidence(replace(noise, overshoot_learn_bands_grow=False))
-    for _ in range(30):
-        alone.add(1 / 30, 8.0, 8.0, 0.0, 0.0)
+    _second_of(alone, 8.0, 8.0)
     assert alone.band_sigma_per_m(4.0) == pytest.approx(PRIOR * math.sqrt(w2 / (w2 + 256)))
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    frames=st.lists(
+        st.tuples(st.floats(4.0, 12.0), st.floats(-2.0, 4.0), st.floats(0.0, 0.5)),
+        min_size=1,
+        max_size=40,
+    ),
+    past=st.floats(0.01, 9.0),
+)
+def test_no_band_falls_below_a_nearer_bands_fit(
+    frames: list[tuple[float, float, float]], past: float
+) -> None:
+    """For any readings: with `overshoot_learn_bands_grow` a band's sigma is the largest of
+    its own fit (the same as without) and the fit of every nearer band that has readings (a
+    nearer band without any, at its prior, says nothing about this one)."""
+    noise = replace(_noise(), overshoot_learn_bands_m=1.5, overshoot_learn_weights="information")
+    grows = OvershootEvidence(replace(noise, overshoot_learn_bands_grow=True))
+    alone = OvershootEvidence(noise)
+    for keypoint_m, long_m, var in frames:
+        for evidence in (grows, alone):
+            evidence.add(1 / 30, keypoint_m + long_m, keypoint_m, var, 0.01)
+    nearer = [alone.band_sigma_per_m(1.5 * i + 0.75) for i in range(int(past // 1.5))]
+    own = alone.band_sigma_per_m(past)
+    seen = {int((keypoint_m - 4.0) // 1.5) for keypoint_m, _, _ in frames if keypoint_m > 4.0}
+    visited = [s for i, s in enumerate(nearer) if i in seen]
+    assert grows.band_sigma_per_m(past) == pytest.approx(max([own, *visited]), rel=1e-12)
 
 
 def test_the_information_weights_by_hand() -> None:

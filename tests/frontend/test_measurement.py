@@ -35,6 +35,7 @@ def test_full_measurement_hand_worked() -> None:
     depth = np.full((480, 640), 2.5)
     m = b.build(1_000, person(), depth).measurement
     assert m.t_ns == 1_000 and m.track_id == 3
+    assert m.edge_fraction == 0.5  # the line at x = 320 of 640 px
     assert m.sh_px == 100.0
     assert m.keypoint_m == pytest.approx(500 * 0.50 / 100)  # 2.5 m
     assert m.keypoint_sigma_m == pytest.approx(2.5 * math.hypot(0.06, 2.0 / 100))

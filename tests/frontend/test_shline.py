@@ -17,6 +17,7 @@ from cbgraph.frontend.shline import (
     ShLineMissing,
     depth_reading,
     depth_sigma_from_samples,
+    edge_fraction,
     sample_count,
     sample_depth_along_line,
     sh_line_from_keypoints,
@@ -319,6 +320,18 @@ def test_depth_reading_of_two_surfaces() -> None:
     assert depth_reading(t, cfg, d435) == DepthReading(2.6, None, 2.0, None)
     few = DepthSamplingConfig(second_surface=True, min_valid=11)
     assert depth_reading(t, few, d435) is None
+
+
+def test_edge_fraction_is_the_midpoints_share_of_the_width_from_the_nearer_side() -> None:
+    # Midpoint x = (100 + 120) / 2 = 110 in a 640 px image: 110 / 640 from the left; at
+    # 600 px, 40 / 640 from the right; the centre 0.5; beyond a side 0.
+    def line(x0: float, x1: float) -> ShLine:
+        return ShLine((x0, 50.0), (x1, 150.0), 100.0, (5, 6, 11, 12), 0.9)
+
+    assert edge_fraction(line(100, 120), 640) == pytest.approx(110 / 640)
+    assert edge_fraction(line(590, 610), 640) == pytest.approx(40 / 640)
+    assert edge_fraction(line(320, 320), 640) == 0.5
+    assert edge_fraction(line(-30, -10), 640) == 0.0
 
 
 def test_a_line_mostly_without_depth_is_unreadable() -> None:
