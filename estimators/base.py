@@ -409,21 +409,27 @@ class MeasurementGuard:
     ) -> None:
         """Count one frame in `overshoot` and `edge` (before the keypoint check's verdict: a
         keypoint the check drops for disagreeing with an overshooting depth is the
-        evidence): the depth's variance without the overshoot's and the side's shares of
-        `check_sigma_m`, the keypoint's with the scale's prior where the state does not
-        calibrate it."""
+        evidence): for each, the depth's variance without its own share of `check_sigma_m`
+        (the other's stays: it is one of the errors other than this one), the keypoint's
+        with the scale's prior where the state does not calibrate it."""
         cfg = self.config
         past = depth_m - cfg.depth_noise.overshoot_start_m
-        depth_var = check_sigma_m * check_sigma_m - self.edge_sigma_m * self.edge_sigma_m
-        if past > 0:
-            depth_var -= (self.overshoot_sigma_per_m * past) ** 2
-        depth_var = max(depth_var, 0.0)
+        total_var = check_sigma_m * check_sigma_m
+        overshoot_var = (self.overshoot_sigma_per_m * past) ** 2 if past > 0 else 0.0
+        edge_var = self.edge_sigma_m * self.edge_sigma_m
         keypoint_var = keypoint_sigma_m * keypoint_sigma_m
         if keypoint_scale is None:
             keypoint_var += (keypoint_m * cfg.scale.initial_sigma) ** 2
-        self.overshoot.add(self._dt_s, depth_m, keypoint_m, keypoint_var, depth_var)
+        self.overshoot.add(
+            self._dt_s, depth_m, keypoint_m, keypoint_var, max(total_var - overshoot_var, 0.0)
+        )
         self.edge.add(
-            self._dt_s, measurement.edge_fraction, depth_m, keypoint_m, keypoint_var, depth_var
+            self._dt_s,
+            measurement.edge_fraction,
+            depth_m,
+            keypoint_m,
+            keypoint_var,
+            max(total_var - overshoot_var - edge_var, 0.0),
         )
 
     def _surface(

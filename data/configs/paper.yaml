@@ -68,6 +68,7 @@ frontend:
   depth:
     statistic: mean
     sigma: none
+    second_surface: false  # beyond the paper (a line's second surface): off, the whole line's mean
   monocular:
     kind: paper
     sigma: none

@@ -27,6 +27,7 @@ from estimators.config import (
     KeypointCheckConfig,
     ScaleConfig,
 )
+from estimators.base import EstimatorStats, MeasurementGuard
 from estimators.consider import WAVY, ConsiderCovariance
 from estimators.edge import EdgeEvidence
 from estimators.noise import wavy_sigma_m
@@ -166,3 +167,42 @@ def test_without_a_place_in_the_image_nothing_changes(kind: str) -> None:
     on = _stream(kind, 0.1, place=False)
     for a, b in zip(off, on, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_past_the_start_the_edge_stays_in_the_overshoots_other_errors() -> None:
+    """The guard counts a frame for both fits, each without its own share of the depth's
+    sigma only: 1 s near a side at 3 m (the depth 0.4 m long) teaches the edge, then 1 s
+    near the side at 6 m (0.6 m long) teaches the overshoot, whose other errors then hold
+    the edge's variance, so it finds less than a camera without the edge term."""
+    base = EstimatorConfig(
+        depth_noise=DepthNoiseConfig(
+            kind="d435i", overshoot_sigma_per_m=0.1, overshoot_learn_s=1.0, correlation_s=1.0
+        ),
+        keypoint_check=KeypointCheckConfig(enabled=False),
+        scale=ScaleConfig(enabled=False),
+    )
+    with_edge = replace(base, depth_noise=replace(base.depth_noise, edge_band_fraction=0.1))
+    guards = [MeasurementGuard(config, EstimatorStats()) for config in (base, with_edge)]
+    for guard in guards:
+        for k in range(60):
+            p = 3.0 if k < 30 else 6.0
+            t_ns = round(k / 30 * 1e9)
+            guard.admit(t_ns)
+            guard.readings(
+                Measurement(
+                    t_ns=t_ns,
+                    depth_m=p + (0.4 if k < 30 else 0.6),
+                    keypoint_m=p,
+                    edge_fraction=0.0,
+                )
+            )
+    plain, edged = guards
+    assert plain.edge.sigma_at_side_m == 0.0 and edged.edge.sigma_at_side_m > 0.05
+    assert plain.overshoot.frames == edged.overshoot.frames == 30
+    # Each overshoot frame's other errors differ by the edge's variance at the side
+    # (g = 1): the fit's numerator by 1/30 * x^2 * 0.5 * sigma_e^2 a frame (x = 2), over
+    # the same denominator, the prior's 81 plus 30 * 1/30 * x^4.
+    edge_var = edged.edge.sigma_at_side_m**2
+    sigma2 = [g.overshoot.sigma_per_m**2 for g in guards]
+    assert sigma2[1] > 0.1**2  # both above the floor
+    assert sigma2[0] - sigma2[1] == pytest.approx(4 * 0.5 * edge_var / (81 + 16), rel=1e-9)
