@@ -53,15 +53,13 @@ class EdgeEvidence:
 
     @property
     def sigma_at_side_m(self) -> float:
-        """sigma_e: the learnt extra sigma at a side, metres."""
-        if not self._den > 0:
-            return 0.0
+        """sigma_e: the learnt extra sigma at a side, metres (the prior's weight keeps the
+        denominator positive: `edge_learn_s` > 0)."""
         return math.sqrt(max(self._num / self._den, 0.0))
 
     def sigma_m(self, edge_fraction: float | None) -> float:
         """The extra sigma of a reading at `edge_fraction` (`Measurement.edge_fraction`), m."""
-        g = self.ramp(edge_fraction)
-        return self.sigma_at_side_m * g if g > 0 else 0.0
+        return self.sigma_at_side_m * self.ramp(edge_fraction)
 
     def add(
         self,

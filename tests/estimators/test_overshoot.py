@@ -52,6 +52,13 @@ def _second_of(evidence: OvershootEvidence, depth_m: float, keypoint_m: float) -
         evidence.add(1 / 30, depth_m, keypoint_m, 0.0, 0.0)
 
 
+# Band 1 (1.5-3 m past the start) of `overshoot_learn_bands_m: 1.5`: its prior (0.1 as 1 s)
+# at x = 2.25 weighs W1 = 2.25^4; 1 s at x = 2 with the depth 0.6 m long adds 4 * 0.36 to
+# its numerator and 16 to its denominator.
+W1 = 2.25**4
+BAND1_LONG = math.sqrt((W1 * PRIOR**2 + 4 * 0.36) / (W1 + 16))
+
+
 def test_the_fit_by_hand() -> None:
     """Prior 0.1 as 1 s at 3 m past the start: W0 = 81, W0 sigma0^2 = 0.81. One frame of
     50 ms, the depth at 10 m and the keypoint at 8 m (x = 4 by the keypoint, r = 2), other
@@ -115,9 +122,7 @@ def test_the_variance_band_fit_by_hand() -> None:
     floor below it; the one slope (for the weights) sees the same frames with W0 = 81."""
     evidence = OvershootEvidence(replace(_noise(), overshoot_learn_bands_m=1.5))
     _second_of(evidence, 6.6, 6.0)
-    w0 = 2.25**4
-    expected = math.sqrt((w0 * PRIOR**2 + 4 * 0.36) / (w0 + 16))
-    assert evidence.band_sigma_per_m(2.9) == pytest.approx(expected, rel=1e-12)
+    assert evidence.band_sigma_per_m(2.9) == pytest.approx(BAND1_LONG, rel=1e-12)
     assert evidence.band_sigma_per_m(1.4) == pytest.approx(PRIOR, rel=1e-12)
     assert evidence.band_sigma_per_m(4.0) == pytest.approx(PRIOR, rel=1e-12)
     assert evidence.sigma_per_m == pytest.approx(
@@ -127,7 +132,7 @@ def test_the_variance_band_fit_by_hand() -> None:
     agreeing = OvershootEvidence(replace(_noise(), overshoot_learn_bands_m=1.5))
     _second_of(agreeing, 6.0, 6.0)
     assert agreeing.band_sigma_per_m(2.0) == pytest.approx(
-        PRIOR * math.sqrt(w0 / (w0 + 16)), rel=1e-12
+        PRIOR * math.sqrt(W1 / (W1 + 16)), rel=1e-12
     )
     assert agreeing.sigma_per_m == PRIOR
     agreeing.reset()
@@ -142,8 +147,7 @@ def test_a_band_grows_from_the_nearer_bands_fit() -> None:
     noise = replace(_noise(), overshoot_learn_bands_m=1.5, overshoot_learn_bands_grow=True)
     evidence = OvershootEvidence(noise)
     _second_of(evidence, 6.6, 6.0)
-    w0 = 2.25**4
-    band1 = math.sqrt((w0 * PRIOR**2 + 4 * 0.36) / (w0 + 16))
+    band1 = BAND1_LONG
     assert evidence.band_sigma_per_m(2.9) == pytest.approx(band1, rel=1e-12)
     assert evidence.band_sigma_per_m(4.0) == pytest.approx(band1, rel=1e-12)
     assert evidence.band_sigma_per_m(9.0) == pytest.approx(band1, rel=1e-12)
