@@ -12,7 +12,9 @@ Euclidean range).
 
 Seeds 0-9 by default: on seeds 0-4 alone the `relative` family drew small overshoots (1.2 m
 at 9 m on average; 2.6 m on seeds 5-9), so a setting chosen there looked consistent
-(smoother NEES 1.20 for that family) where seeds 5-9 give 3.01. Writes
+(smoother NEES 1.20 for that family) where seeds 5-9 give 3.01; for the same reason the
+rule of docs/depth-bias.md now runs `--seeds 20` (the default stays 10, so that the
+commands the earlier sweeps name rerun as they ran). Writes
 bench/results/development/sweep-<config>-<estimator>.md. Never on the held-back seeds.
 """
 

@@ -96,7 +96,10 @@ class DepthNoiseConfig:
     overshoot_learn_floor ("prior"): what the learnt sigma may not fall below: "prior",
         `overshoot_sigma_per_m` on every frame; "none", nothing, the prior then weighing
         only as its `overshoot_learn_s` seconds of readings (a camera seen to agree with
-        the keypoint past the start is trusted more than the prior says).
+        the keypoint past the start is trusted more than the prior says); "fixed",
+        `overshoot_learn_floor_per_m` (a wide prior for a camera not yet seen, a narrower
+        floor for one seen to agree).
+    overshoot_learn_floor_per_m (0.1): the floor of `overshoot_learn_floor: fixed`, m/m.
     overshoot_learn_bands_m (0: off): with `overshoot_learn_s`, the reported variance's
         overshoot (the consider analysis) fitted on its own in each band of this width
         (m) past the start, each band's prior weighing as `overshoot_learn_s` seconds of
@@ -131,7 +134,8 @@ class DepthNoiseConfig:
     overshoot_sigma_per_m: float = bounded(0.0, ge=0, le=10)
     correlation_s: float = bounded(0.0, ge=0, le=60)
     overshoot_learn_s: float = bounded(0.0, ge=0, le=3600)
-    overshoot_learn_floor: Literal["prior", "none"] = "prior"
+    overshoot_learn_floor: Literal["prior", "none", "fixed"] = "prior"
+    overshoot_learn_floor_per_m: float = bounded(0.1, ge=0, le=10)
     overshoot_learn_bands_m: float = bounded(0.0, ge=0, le=100)
     overshoot_learn_bands_grow: bool = False
     edge_band_fraction: float = bounded(0.0, ge=0, lt=0.5)
@@ -321,6 +325,10 @@ class SmootherConfig:
     velocity_tau_s: > 0: the velocity reverts to 0 with this time constant (a person who
         is not seen is likelier to have stopped than to keep running; the coast after a
         gap then levels off); 0: constant velocity.
+    velocity_tau_unseen_only: the reversion acts only over an interval ending on a frame
+        without a usable reading (a gap, a coast); while readings arrive the motion is
+        constant velocity, so that a steady walk is not pulled towards a stop (a lag of
+        the estimate the follow controller closes on).
     """
 
     backend: Literal["incremental", "batch"] = "incremental"
@@ -329,6 +337,7 @@ class SmootherConfig:
     robust_threshold: float = bounded(1.345, gt=0, le=1e3)
     accel_sigma_mps2: float = bounded(1.0, gt=0, le=1e3)
     velocity_tau_s: float = bounded(0.0, ge=0, le=3600)
+    velocity_tau_unseen_only: bool = False
     initial_rate_sigma_mps: float = bounded(1.0, gt=0, le=1e3)
     max_gap_s: float = bounded(2.0, gt=0, le=3600)
 

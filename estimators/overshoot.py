@@ -19,11 +19,12 @@ w_k the frame's interval in seconds (so the fit does not depend on the frame rat
 at `MAX_WEIGHT_S` over a gap), the prior sigma_0 counting as `overshoot_learn_s` seconds
 of readings `REFERENCE_PAST_M` past the start (W0 = T0 x_ref^4), and reports
 max(sigma_0, sigma_b) (`overshoot_learn_floor: prior`: within the start and with agreeing
-sensors nothing says the camera is better than the prior) or sigma_b (`none`: a camera
-seen to agree past the start is trusted more than the prior says). What the disagreement the other
-errors do not explain is attributed to the depth: the keypoint's scale has a prior from
-anthropometry (6% between people) and, with `scale.enabled`, is taught within the start;
-the overshoot has no such bound.
+sensors nothing says the camera is better than the prior), sigma_b (`none`: a camera
+seen to agree past the start is trusted more than the prior says) or max(floor, sigma_b)
+(`fixed`: a prior as wide as the cameras differ, a floor for one seen to agree). What
+the disagreement the other errors do not explain is attributed to the depth: the
+keypoint's scale has a prior from anthropometry (6% between people) and, with
+`scale.enabled`, is taught within the start; the overshoot has no such bound.
 
 Only frames that can show it are counted: both readings present, the keypoint past the start
 and, with `keypoint_check`, one its history vouches for (a brief reflection is not an
@@ -66,6 +67,12 @@ class OvershootEvidence:
         self.band_m = config.overshoot_learn_bands_m if self.enabled else 0.0
         self._bands: dict[int, list[float]] = {}
         self._grows = config.overshoot_learn_bands_grow
+        floor = {
+            "prior": config.overshoot_sigma_per_m,
+            "none": 0.0,
+            "fixed": config.overshoot_learn_floor_per_m,
+        }[config.overshoot_learn_floor]
+        self._floor_var = floor * floor
 
     def _band_prior(self, index: int) -> list[float]:
         if self._informed:
@@ -94,12 +101,11 @@ class OvershootEvidence:
     @property
     def sigma_per_m(self) -> float:
         """max(floor, fit): the overshoot's sigma per metre past the start (m/m); the floor is
-        the prior or 0 (`overshoot_learn_floor`)."""
+        the prior, 0 or `overshoot_learn_floor_per_m` (`overshoot_learn_floor`)."""
         if not self.enabled:
             return self.config.overshoot_sigma_per_m
         fit = self._num / self._den
-        floor = self.prior_var if self.config.overshoot_learn_floor == "prior" else 0.0
-        return math.sqrt(max(floor, fit))
+        return math.sqrt(max(self._floor_var, fit))
 
     def add(
         self,

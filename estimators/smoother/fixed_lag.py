@@ -164,6 +164,7 @@ class FixedLagSmoother:
         self._layout = StateLayout.of(config)
         self._scaled = self._layout.scaled
         self._velocity_tau_s = config.smoother.velocity_tau_s
+        self._seen = False  # this frame has a usable reading (`velocity_tau_unseen_only`)
         self._target = TargetWatch()
         self._reset_scale = False  # this frame starts a new target (`scale.reset`)
         self._keypoint_invalid = False  # this frame's keypoint was not usable (`_add_keypoint`)
@@ -317,6 +318,7 @@ class FixedLagSmoother:
         # Seconds since the first stamp: small doubles keep sub-microsecond resolution.
         t_s = (t_ns - self._t0_ns) * 1e-9
         has_reading = readings.depth_m is not None or readings.keypoint_m is not None
+        self._seen = has_reading
         if self._x is None or self._P is None:
             estimate = self._start(t_ns, t_s, readings) if has_reading else None
             if estimate is None:
@@ -442,7 +444,9 @@ class FixedLagSmoother:
         """This frame's motion step over `dt_s`: white acceleration on [p, v] with the camera's
         travel as the known input; the scale's random walk, or on a new target
         (`_reset_scale`) a fresh draw from its prior plus the walk."""
-        Q_pv = process_noise(dt_s, self.config.smoother.accel_sigma_mps2)
+        cfg_s = self.config.smoother
+        Q_pv = process_noise(dt_s, cfg_s.accel_sigma_mps2)
+        tau_s = 0.0 if cfg_s.velocity_tau_unseen_only and self._seen else self._velocity_tau_s
         bias = (1.0, 0.0)
         if self._layout.biased:
             sigma_b = self.config.depth_noise.overshoot_sigma_per_m
@@ -450,7 +454,7 @@ class FixedLagSmoother:
         if not self._scaled:
             return Step.of(
                 *self._layout.step_floats(
-                    dt_s, Q_pv, self._travel_m, bias=bias, velocity_tau_s=self._velocity_tau_s
+                    dt_s, Q_pv, self._travel_m, bias=bias, velocity_tau_s=tau_s
                 )
             )
         cfg = self.config.scale
@@ -460,9 +464,7 @@ class FixedLagSmoother:
             var_s += cfg.initial_sigma * cfg.initial_sigma
             reset = cfg.initial
         return Step.of(
-            *self._layout.step_floats(
-                dt_s, Q_pv, self._travel_m, var_s, reset, bias, self._velocity_tau_s
-            )
+            *self._layout.step_floats(dt_s, Q_pv, self._travel_m, var_s, reset, bias, tau_s)
         )
 
     def _step(

@@ -102,16 +102,25 @@ def test_without_a_floor_agreement_lowers_the_sigma() -> None:
     """`overshoot_learn_floor: none`, the prior as 1 s at 3 m past the start (W0 = 81):
     1 s of frames at x = 3 whose readings agree exactly, other variances 0, weighs as much
     as the prior, so sigma^2 = 81 sigma0^2 / (81 + 81) = sigma0^2 / 2; with the floor
-    `prior` the same frames leave sigma0."""
+    `prior` the same frames leave sigma0; with `fixed` at 0.08 (above sigma0 / sqrt 2 =
+    0.0707) the floor, at 0.05 the fit; 2 s of them (W = 81 + 162) give sigma0 / sqrt 3
+    = 0.0577, still above 0.05."""
     noise = _noise()
+    fixed = replace(noise, overshoot_learn_floor="fixed")
     evidences = [
         OvershootEvidence(noise),
         OvershootEvidence(replace(noise, overshoot_learn_floor="none")),
+        OvershootEvidence(replace(fixed, overshoot_learn_floor_per_m=0.08)),
+        OvershootEvidence(replace(fixed, overshoot_learn_floor_per_m=0.05)),
     ]
     for evidence in evidences:
         _second_of(evidence, 7.0, 7.0)
     assert evidences[0].sigma_per_m == PRIOR
     assert evidences[1].sigma_per_m == pytest.approx(PRIOR / math.sqrt(2.0), rel=1e-12)
+    assert evidences[2].sigma_per_m == pytest.approx(0.08, rel=1e-12)
+    assert evidences[3].sigma_per_m == pytest.approx(PRIOR / math.sqrt(2.0), rel=1e-12)
+    _second_of(evidences[3], 7.0, 7.0)
+    assert evidences[3].sigma_per_m == pytest.approx(PRIOR / math.sqrt(3.0), rel=1e-12)
 
 
 def test_the_variance_band_fit_by_hand() -> None:

@@ -98,11 +98,13 @@ def kalman(
     rate_sigma: float = 1.0,
     kp_sigma: float = 0.2,
     velocity_tau_s: float = 0.0,
+    tau_unseen_only: bool = False,
 ) -> tuple[list[Array], list[Array], list[Array], list[Array]]:
     """Filtered means/covariances and the one-step predictions (x_k|k-1, P_k|k-1).
 
     The first frame has a depth reading z0: x0 = [z0, 0], P0 = diag(sigma0^2, rate^2),
-    then that frame's keypoint as a measurement.
+    then that frame's keypoint as a measurement. `tau_unseen_only`: the reversion only
+    into a frame without readings, constant velocity into one with readings.
     """
     xs, Ps, xps, Pps = [], [], [], []
     x = np.zeros(2)
@@ -121,7 +123,8 @@ def kalman(
             xp, Pp = x.copy(), P.copy()
         else:
             dt_s = (m.t_ns - ms[k - 1].t_ns) * 1e-9
-            F = reference_f(dt_s, velocity_tau_s)
+            seen = bool(readings)
+            F = reference_f(dt_s, 0.0 if tau_unseen_only and seen else velocity_tau_s)
             x = F @ x
             P = F @ P @ F.T + reference_q(dt_s)
             xp, Pp = x.copy(), P.copy()
@@ -176,13 +179,16 @@ def test_smoothed_estimate_equals_rts_over_the_readings_so_far(keypoints: bool) 
     assert smoother.stats.solver_recoveries == 0
 
 
-@pytest.mark.parametrize("velocity_tau_s", [0.0, 1.0])
-def test_online_estimate_equals_a_kalman_filter(velocity_tau_s: float) -> None:
+@pytest.mark.parametrize(
+    ("velocity_tau_s", "unseen_only"), [(0.0, False), (1.0, False), (1.0, True)]
+)
+def test_online_estimate_equals_a_kalman_filter(velocity_tau_s: float, unseen_only: bool) -> None:
     """Also with a reverting velocity (`smoother.velocity_tau_s`): the same Q, F with
-    phi = exp(-dt / tau)."""
+    phi = exp(-dt / tau); with `velocity_tau_unseen_only` that F only into the stream's
+    frames without readings (every 11th), constant velocity into the others."""
     ms = stream(seed=5, n=200, keypoints=True)
-    smoother = make_smoother(velocity_tau_s=velocity_tau_s)
-    xs, Ps, _, _ = kalman(ms, velocity_tau_s=velocity_tau_s)
+    smoother = make_smoother(velocity_tau_s=velocity_tau_s, velocity_tau_unseen_only=unseen_only)
+    xs, Ps, _, _ = kalman(ms, velocity_tau_s=velocity_tau_s, tau_unseen_only=unseen_only)
     for m, x, P in zip(ms, xs, Ps, strict=True):
         est = smoother.update(m)
         assert est.distance_m == pytest.approx(x[0], abs=1e-6)
