@@ -110,6 +110,10 @@ class DepthNoiseConfig:
         below a nearer band's fit: the overshoot per metre past the start grows with range
         (the paper: its error "increases exponentially"; every convex shape), so what a
         nearer band has seen stands for a farther one before it has its own readings.
+    overshoot_learn_bands_grow_from ("any"): which nearer bands bound a farther one: "any",
+        every band with readings; "seen", only one whose readings weigh at least as much
+        as its prior (a band that has seen little stands at its prior, and a prior wider
+        than the readings' floor would otherwise bound every band beyond it).
     edge_band_fraction (0: off): the share of the image's width, on each side, within
         which the depth's lasting error grows towards the side by a sigma learnt from the
         depth's disagreement with the (calibrated) keypoint (`estimators.edge`; needs
@@ -138,6 +142,7 @@ class DepthNoiseConfig:
     overshoot_learn_floor_per_m: float = bounded(0.1, ge=0, le=10)
     overshoot_learn_bands_m: float = bounded(0.0, ge=0, le=100)
     overshoot_learn_bands_grow: bool = False
+    overshoot_learn_bands_grow_from: Literal["any", "seen"] = "any"
     edge_band_fraction: float = bounded(0.0, ge=0, lt=0.5)
     edge_learn_s: float = bounded(1.0, gt=0, le=3600)
     overshoot_learn_weights: Literal["interval", "information"] = "interval"
@@ -159,6 +164,10 @@ class DepthNoiseConfig:
         if self.overshoot_learn_bands_grow and not bands > 0:
             raise ValueError(
                 "depth_noise.overshoot_learn_bands_grow needs overshoot_learn_bands_m > 0"
+            )
+        if self.overshoot_learn_bands_grow_from != "any" and not self.overshoot_learn_bands_grow:
+            raise ValueError(
+                "depth_noise.overshoot_learn_bands_grow_from needs overshoot_learn_bands_grow"
             )
         if learn > 0 and not self.overshoot_sigma_per_m > 0:
             raise ValueError(

@@ -67,6 +67,7 @@ class OvershootEvidence:
         self.band_m = config.overshoot_learn_bands_m if self.enabled else 0.0
         self._bands: dict[int, list[float]] = {}
         self._grows = config.overshoot_learn_bands_grow
+        self._grow_seen = config.overshoot_learn_bands_grow_from == "seen"
         floor = {
             "prior": config.overshoot_sigma_per_m,
             "none": 0.0,
@@ -92,9 +93,12 @@ class OvershootEvidence:
         num, den = self._bands.get(index) or self._band_prior(index)
         fit = num / den
         if self._grows:
-            # The overshoot per metre grows with range: no band below a nearer band's fit.
+            # The overshoot per metre grows with range: no band below a nearer band's fit
+            # (`seen`: only a band whose readings weigh at least as much as its prior).
             for near, (n_num, n_den) in self._bands.items():
-                if near < index:
+                if near < index and (
+                    not self._grow_seen or n_den >= 2.0 * self._band_prior(near)[1]
+                ):
                     fit = max(fit, n_num / n_den)
         return math.sqrt(max(fit, 0.0))
 

@@ -177,6 +177,29 @@ def test_a_band_grows_from_the_nearer_bands_fit() -> None:
     assert alone.band_sigma_per_m(4.0) == pytest.approx(PRIOR * math.sqrt(w2 / (w2 + 256)))
 
 
+def test_only_a_band_that_has_seen_enough_bounds_the_farther_ones() -> None:
+    """`overshoot_learn_bands_grow_from: seen`: band 1's 1 s of readings at x = 2 weigh 16
+    against its prior's W1 = 25.63, short of the prior (16 < 25.63): band 2 keeps its own
+    prior. After 2 s (32 >= 25.63) band 1's fit bounds it: sqrt((W1 0.01 + 2 * 4 * 0.36) /
+    (W1 + 32))."""
+    noise = replace(
+        _noise(),
+        overshoot_learn_bands_m=1.5,
+        overshoot_learn_bands_grow=True,
+        overshoot_learn_bands_grow_from="seen",
+    )
+    evidence = OvershootEvidence(noise)
+    _second_of(evidence, 6.6, 6.0)
+    assert evidence.band_sigma_per_m(2.9) == pytest.approx(BAND1_LONG, rel=1e-12)
+    assert evidence.band_sigma_per_m(4.0) == pytest.approx(PRIOR, rel=1e-12)
+    _second_of(evidence, 6.6, 6.0)
+    band1 = math.sqrt((W1 * PRIOR**2 + 2 * 4 * 0.36) / (W1 + 32))
+    assert evidence.band_sigma_per_m(2.9) == pytest.approx(band1, rel=1e-12)
+    assert evidence.band_sigma_per_m(4.0) == pytest.approx(band1, rel=1e-12)
+    with pytest.raises(ValueError, match="overshoot_learn_bands_grow_from needs"):
+        replace(noise, overshoot_learn_bands_grow=False)
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     frames=st.lists(
