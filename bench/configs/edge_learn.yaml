@@ -4,8 +4,8 @@
 # 1 s of readings at a side. The band is a round share written before the sweep, not the
 # simulation's (docs/variance.md).
 #   PYTHONPATH=. python bench/dev_sweep.py --config bench/configs/edge_learn.yaml
-extends: default
-# Now default.yaml's own setting: this file reruns it.
+extends: history6.yaml
+# default.yaml's setting since 2026-12-22; this file reruns it with the 6-reading history.
 estimator:
   depth_noise:
     edge_band_fraction: 0.1

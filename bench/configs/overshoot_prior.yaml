@@ -3,7 +3,7 @@
 # this file, so that their documented numbers rerun as measured; the development sweep's
 # "default.yaml" row before the change:
 #   PYTHONPATH=. python bench/dev_sweep.py --config bench/configs/overshoot_prior.yaml
-extends: default
+extends: history6.yaml
 estimator:
   depth_noise:
     overshoot_learn_s: 0.0

@@ -3,7 +3,7 @@
 # (`overshoot_learn_floor: fixed`): a camera seen to agree with the calibrated keypoint is
 # trusted as before (docs/depth-bias.md).
 #   PYTHONPATH=. python bench/dev_sweep.py --config bench/configs/overshoot_prior02_floor01.yaml --seeds 20
-extends: default
+extends: history6.yaml
 estimator:
   depth_noise:
     overshoot_sigma_per_m: 0.2

@@ -3,7 +3,7 @@
 # the keypoint cannot show the overshoot (a person who never came close enough to teach
 # the scale; docs/depth-bias.md).
 #   PYTHONPATH=. python bench/dev_sweep.py --config bench/configs/overshoot_sigma_02.yaml --seeds 20
-extends: default
+extends: history6.yaml
 estimator:
   depth_noise:
     overshoot_sigma_per_m: 0.2

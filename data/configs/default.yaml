@@ -23,7 +23,13 @@ estimator:
   keypoint_check:
     enabled: true
     k_sigma: 3.0
-    history: 6                     # valid depth readings kept
+    # Valid depth readings kept: 0.4 s at 30 Hz. A reflection vouches for itself once it has
+    # lasted longer than half of them; with 6 a typical one did so after 4 frames, and the
+    # check then dropped the good keypoint. Development seeds 0-19 (bench/configs/
+    # history12.yaml, by the rule of docs/depth-bias.md) against 6: smoother RMSE lateral
+    # 13.16 -> 10.57 cm, 2-4 m 8.03 -> 4.27, the unbiased families 12.01 / 13.36 -> 11.56 /
+    # 12.19, every other scenario within 0.2%, the closed loop unchanged.
+    history: 12
     min_agree: 2                   # of them (and more than half) must agree with this one
     history_s: 2.0                 # older readings are forgotten
     max_rate_mps: 6.0              # relative speed allowed between two depth readings

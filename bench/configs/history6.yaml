@@ -1,0 +1,9 @@
+# default.yaml as it was before the keypoint check's depth history grew to 12 readings
+# (2026-12-22): 6 readings. The comparisons measured against that default build on this
+# file, so that their documented numbers rerun as measured; the development sweep's
+# default.yaml row before the change:
+#   PYTHONPATH=. python bench/dev_sweep.py --config bench/configs/history6.yaml --seeds 20
+extends: default
+estimator:
+  keypoint_check:
+    history: 6
