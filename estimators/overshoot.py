@@ -93,14 +93,17 @@ class OvershootEvidence:
         num, den = self._bands.get(index) or self._band_prior(index)
         fit = num / den
         if self._grows:
-            # The overshoot per metre grows with range: no band below a nearer band's fit
-            # (`seen`: only a band whose readings weigh at least as much as its prior).
+            # The overshoot per metre grows with range: no band below a nearer band's fit.
             for near, (n_num, n_den) in self._bands.items():
-                if near < index and (
-                    not self._grow_seen or n_den >= 2.0 * self._band_prior(near)[1]
-                ):
+                if near < index and self._bounds_farther(near, n_den):
                     fit = max(fit, n_num / n_den)
         return math.sqrt(max(fit, 0.0))
+
+    def _bounds_farther(self, index: int, den: float) -> bool:
+        """Whether band `index` (its fit's denominator `den`, prior included) bounds the
+        bands beyond it: any band with readings, or with `overshoot_learn_bands_grow_from:
+        seen` one whose readings weigh at least as much as its prior."""
+        return not self._grow_seen or den >= 2.0 * self._band_prior(index)[1]
 
     @property
     def sigma_per_m(self) -> float:
