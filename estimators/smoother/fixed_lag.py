@@ -164,7 +164,6 @@ class FixedLagSmoother:
         self._layout = StateLayout.of(config)
         self._scaled = self._layout.scaled
         self._velocity_tau_s = config.smoother.velocity_tau_s
-        self._seen = False  # this frame has a usable reading (`velocity_tau_unseen_only`)
         self._target = TargetWatch()
         self._reset_scale = False  # this frame starts a new target (`scale.reset`)
         self._keypoint_invalid = False  # this frame's keypoint was not usable (`_add_keypoint`)
@@ -318,7 +317,6 @@ class FixedLagSmoother:
         # Seconds since the first stamp: small doubles keep sub-microsecond resolution.
         t_s = (t_ns - self._t0_ns) * 1e-9
         has_reading = readings.depth_m is not None or readings.keypoint_m is not None
-        self._seen = has_reading
         if self._x is None or self._P is None:
             estimate = self._start(t_ns, t_s, readings) if has_reading else None
             if estimate is None:
@@ -440,13 +438,14 @@ class FixedLagSmoother:
         s = self._layout.s
         return float(self._x[s]), float(self._P[s, s]) + walk
 
-    def _motion(self, dt_s: float) -> Step:
+    def _motion(self, dt_s: float, seen: bool) -> Step:
         """This frame's motion step over `dt_s`: white acceleration on [p, v] with the camera's
         travel as the known input; the scale's random walk, or on a new target
-        (`_reset_scale`) a fresh draw from its prior plus the walk."""
+        (`_reset_scale`) a fresh draw from its prior plus the walk. `seen`: the frame has a
+        usable reading (with `velocity_tau_unseen_only` the velocity then does not revert)."""
         cfg_s = self.config.smoother
         Q_pv = process_noise(dt_s, cfg_s.accel_sigma_mps2)
-        tau_s = 0.0 if cfg_s.velocity_tau_unseen_only and self._seen else self._velocity_tau_s
+        tau_s = 0.0 if cfg_s.velocity_tau_unseen_only and seen else self._velocity_tau_s
         bias = (1.0, 0.0)
         if self._layout.biased:
             sigma_b = self.config.depth_noise.overshoot_sigma_per_m
@@ -470,7 +469,8 @@ class FixedLagSmoother:
     def _step(
         self, t_ns: int, t_s: float, dt_s: float, r: Readings, x: Vector, P: Matrix
     ) -> Estimate:
-        step = self._motion(dt_s)  # once per frame: the prediction, the factor, the recursion
+        seen = r.depth_m is not None or r.keypoint_m is not None
+        step = self._motion(dt_s, seen)  # once per frame: the prediction, the factor, the recursion
         x_pred, P_pred = predict(x, P, step)
 
         depth_gated = False
@@ -586,7 +586,7 @@ class FixedLagSmoother:
         """The track is lost: closed-form prediction, no window."""
         assert self._x is not None and self._P is not None
         self._drop_window()
-        step = self._motion(dt_s)
+        step = self._motion(dt_s, seen=False)
         self._x, self._P = predict(self._x, self._P, step)
         if self._consider.active:
             self._consider.predict(step.F, step.Q, dt_s)
