@@ -15,6 +15,7 @@ from estimators.errors import StampError
 from estimators.noise import depth_sigma_m, keypoint_sigma_m, with_overshoot_sigma_m
 from estimators.overshoot import OvershootEvidence
 from estimators.records import Estimate, Measurement, SmoothedEstimate, usable
+from estimators.shoulders import ShoulderRatio
 
 __all__ = [
     "MAX_EGO_MPS",
@@ -115,6 +116,8 @@ class EstimatorStats:
     ego_implausible: int = 0  # of those, a velocity given but beyond MAX_EGO_MPS
     keypoint_rejected: int = 0  # keypoints dropped by `keypoint_check` (depth disagreed)
     keypoint_foreshortened: int = 0  # of those, for the torso's tilt (`max_width_ratio`)
+    # tilted keypoints read from the shoulder width instead (`keypoint_check.on_tilt`)
+    keypoint_from_shoulders: int = 0
     keypoint_derivative_rejected: int = 0  # keypoints dropped by `keypoint_derivative`
     depth_second_surface: int = 0  # frames whose depth came from `Measurement.depth_alt_m`
     gate_recoveries: int = 0  # lock-outs ended by the gate's recovery (`gate.recover`)
@@ -270,6 +273,9 @@ class MeasurementGuard:
         self.last_t_ns: int | None = None
         check = config.keypoint_check
         self._depth_history = DepthHistory(check) if check.enabled else None
+        self._shoulders = (
+            ShoulderRatio(check) if check.enabled and check.on_tilt != "drop" else None
+        )
         self._dropping = False  # the last judged keypoint was dropped
         self._last_keypoint: tuple[int, float, float] | None = None  # (t_ns, kp, sigma)
         self._dt_s: float | None = None  # the last admitted stamp's interval
@@ -369,10 +375,20 @@ class MeasurementGuard:
             self.stats.keypoint_derivative_rejected += 1
             keypoint_m, kp_sigma = None, None
         tilted = _tilted(measurement, cfg.keypoint_check.max_width_ratio)
+        from_shoulders = False
         if self._depth_history is not None and keypoint_m is not None and tilted:
-            self.stats.keypoint_rejected += 1
-            self.stats.keypoint_foreshortened += 1
-            keypoint_m, kp_sigma = None, None
+            keypoint_m, kp_sigma = self._from_shoulders(measurement, keypoint_m)
+            from_shoulders = keypoint_m is not None
+            if from_shoulders:
+                self.stats.keypoint_from_shoulders += 1
+            else:
+                self.stats.keypoint_rejected += 1
+                self.stats.keypoint_foreshortened += 1
+        elif self._shoulders is not None and keypoint_m is not None:
+            width, sh = measurement.shoulder_width_px, measurement.sh_px
+            if usable(width) and usable(sh) and sh is not None and sh > 0:
+                assert width is not None
+                self._shoulders.observe(measurement.track_id, sh, width)
         depth_trusted = True  # the keypoint check off: no history to judge by
         check_m, check_sigma = keypoint_m, kp_sigma
         if keypoint_scale is not None and keypoint_m is not None and kp_sigma is not None:
@@ -384,7 +400,21 @@ class MeasurementGuard:
             if rejected:
                 self.stats.keypoint_rejected += 1
                 keypoint_m, kp_sigma = None, None
-        teaches = depth_trusted and not _tilted(measurement, cfg.scale.teach_max_width_ratio)
+            elif (
+                from_shoulders
+                and depth_trusted
+                and cfg.keypoint_check.on_tilt == "shoulders_unless_depth"
+            ):
+                # The shoulders stand in only where no trusted depth reading does.
+                self.stats.keypoint_from_shoulders -= 1
+                self.stats.keypoint_rejected += 1
+                self.stats.keypoint_foreshortened += 1
+                keypoint_m, kp_sigma = None, None
+        teaches = (
+            depth_trusted
+            and not from_shoulders
+            and not _tilted(measurement, cfg.scale.teach_max_width_ratio)
+        )
         if (
             (self.overshoot.enabled or self.edge.enabled)
             and teaches
@@ -397,6 +427,27 @@ class MeasurementGuard:
                 measurement, depth_m, check_d_sigma, check_m, check_sigma, keypoint_scale
             )
         return Readings(keypoint_m, kp_sigma, depth_m, d_sigma, teaches)
+
+    def _from_shoulders(
+        self, measurement: Measurement, keypoint_m: float
+    ) -> tuple[float | None, float | None]:
+        """(kp_w, sigma) of a tilted torso from its shoulder width (`estimators.shoulders`),
+        or (None, None): `on_tilt: drop`, no ratio learnt for this person yet, or kp_w
+        implausible."""
+        shoulders = self._shoulders
+        width, sh = measurement.shoulder_width_px, measurement.sh_px
+        if shoulders is None or width is None or sh is None:
+            return None, None
+        kp_w = shoulders.keypoint_m(keypoint_m, sh, width)
+        if kp_w is None or not _plausible_reading(kp_w):
+            return None, None
+        cfg = self.config
+        sigma = math.hypot(
+            keypoint_sigma_m(cfg.keypoint_noise, kp_w, None),
+            cfg.keypoint_check.shoulder_relative_sigma * kp_w,
+        )
+        plausible = _plausible_sigma(sigma)
+        return (kp_w, plausible) if plausible is not None else (None, None)
 
     def _evidence(
         self,
@@ -551,6 +602,8 @@ class MeasurementGuard:
             self.edge.reset()
         if self._depth_history is not None:
             self._depth_history.clear()
+        if self._shoulders is not None:
+            self._shoulders.reset()
         self._dropping = False
         self._last_keypoint = None
 

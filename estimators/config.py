@@ -260,6 +260,15 @@ class KeypointCheckConfig:
     between the shoulder keypoints over 0.50 m); 1.2 is a tilt of about 50 degrees (the
     keypoint 1.6x too far), beyond a crouch and short of lying down (70 degrees: 2.2).
     Side on, the width shrinks, so the ratio never trips there.
+
+    `on_tilt`: what a keypoint beyond `max_width_ratio` becomes: `drop` (above) or
+    `shoulders`, the distance its shoulder width gives with the person's own shoulder
+    width over S-H length learnt while upright (`estimators.shoulders`: frames at most
+    `upright_width_ratio`, the median of the last `shoulder_frames`, none before
+    `shoulder_min_frames`; its sigma adds `shoulder_relative_sigma` of the distance).
+    Counted in `stats.keypoint_from_shoulders`; exact for the pinhole monocular model.
+    `shoulders_unless_depth`: the same, but only on a frame without a depth reading its
+    history vouches for (one with such a depth drops the tilted keypoint, as `drop`).
     """
 
     enabled: bool = False
@@ -273,9 +282,18 @@ class KeypointCheckConfig:
     hold_s: float = bounded(2.0, ge=0, le=3600)
     release_k_sigma: float = bounded(1.5, gt=0, le=1e3)
     max_width_ratio: float = bounded(0.0, ge=0, le=100)
+    on_tilt: Literal["drop", "shoulders", "shoulders_unless_depth"] = "drop"
+    upright_width_ratio: float = bounded(0.9, gt=0, le=100)
+    shoulder_frames: int = bounded(150, ge=1, le=100_000)
+    shoulder_min_frames: int = bounded(10, ge=1, le=100_000)
+    shoulder_relative_sigma: float = bounded(0.07, ge=0, le=10)
 
     def __post_init__(self) -> None:
         _require_positive(self, "keypoint_check", ("k_sigma", "history_s"))
+        for name in ("shoulder_frames", "shoulder_min_frames"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"keypoint_check.{name} must be an integer >= 1, got {value}")
         rel = self.release_k_sigma
         if not (math.isfinite(rel) and 0 < rel <= self.k_sigma):
             raise ValueError(

@@ -7,7 +7,8 @@
 # longer than half of 12 readings too, and that run is unchanged).
 #   PYTHONPATH=. python bench/dev_sweep.py --config bench/configs/history12.yaml --seeds 20
 extends: default
-# Now default.yaml's own setting: this file reruns it.
+# default.yaml's setting since 2026-12-22; with on_tilt: drop, the default of that day.
 estimator:
   keypoint_check:
+    on_tilt: drop   # as measured: before default.yaml's shoulders (2026-12-23)
     history: 12

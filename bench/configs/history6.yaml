@@ -6,4 +6,5 @@
 extends: default
 estimator:
   keypoint_check:
+    on_tilt: drop   # as measured: before default.yaml's shoulders (2026-12-23)
     history: 6

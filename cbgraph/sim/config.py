@@ -100,6 +100,10 @@ class KeypointSimConfig:
     lean_sigma_deg, lean_tau_s: slow sway of the torso towards / away from the camera.
     lean_event_rate_hz, lean_event_deg, lean_event_duration_s: deliberate leans towards
         the camera (the paper's monocular failure case: the S-H line shortens by cos(lean)).
+    turn_sigma_deg, turn_tau_s: slow turning of the body about its vertical axis on top of
+        the scenario's yaw (a person facing a drone does not face it squarely): the shoulder
+        line narrows by cos(yaw), the S-H line does not change. Off (0) in the paper's
+        calibrated world; `cbgraph.sim.families` draws it.
     placement_sigma, placement_tau_s: where the network puts a shoulder or a hip on a real
         body (clothing, arms, the joint hidden under the torso): per keypoint and axis, an
         error with this standard deviation as a share of the person's S-H length in the
@@ -119,6 +123,8 @@ class KeypointSimConfig:
     lean_event_rate_hz: float = bounded(0.03, ge=0, le=100)
     lean_event_deg: float = bounded(25.0, ge=-90, le=90)
     lean_event_duration_s: float = bounded(1.5, gt=0, le=600)
+    turn_sigma_deg: float = bounded(0.0, ge=0, le=90)
+    turn_tau_s: float = bounded(2.0, gt=0, le=600)
     placement_sigma: float = bounded(0.035, ge=0, le=1)
     placement_tau_s: float = bounded(0.5, ge=0, le=600)
 

@@ -13,8 +13,11 @@ depth overshoot and the person replaced by one draw of `family`:
 | `undershoot` | b9 u^2, b9 ~ U(-0.4, -0.05) m (a slight undershoot) |
 
 and in every family a person of S-H length 0.50 m * s, s ~ U(0.85, 1.12), against the 0.50 m
-the estimators assume. The draw depends only on (family, seed), through its own random
-stream, so the same seed gives the same motion and sensor noise in every family.
+the estimators assume, who turns slowly about their vertical axis with a sigma ~ U(0, 25)
+deg (`sim.keypoints.turn_sigma_deg`: the shoulders narrow by cos(yaw), which a reading from
+the shoulder width, `keypoint_check.on_tilt: shoulders`, cannot tell from distance). The
+draw depends only on (family, seed), through its own random stream, so the same seed gives
+the same motion and sensor noise in every family.
 
 Seeds are split by use, so that nothing that chose a setting is reused to judge it:
 
@@ -41,6 +44,7 @@ __all__ = [
     "HELD_BACK_SEEDS",
     "PERSON_SCALE_RANGE",
     "SELECTION_SEEDS",
+    "TURN_SIGMA_RANGE_DEG",
     "Family",
     "WorldDraw",
     "draw_world",
@@ -56,6 +60,9 @@ CALIBRATION_SEEDS = range(200, 205)
 HELD_BACK_SEEDS = range(1000, 1005)
 
 PERSON_SCALE_RANGE = (0.85, 1.12)
+# How squarely the person faces the camera: the sigma of their slow turning (degrees,
+# `sim.keypoints.turn_sigma_deg`), which narrows the shoulders by cos(yaw).
+TURN_SIGMA_RANGE_DEG = (0.0, 25.0)
 ASSUMED_SH_M = 0.50  # what the estimators' monocular model assumes
 _STREAM = 7919  # the families' random stream: no run stream uses it
 # The depth model's overshoot shape behind each family.
@@ -78,6 +85,7 @@ class WorldDraw:
     at_9m_m: float
     curvature: float
     person_scale: float
+    turn_sigma_deg: float = 0.0
 
     def describe(self) -> str:
         shape = _SHAPE[self.family]
@@ -88,7 +96,10 @@ class WorldDraw:
         else:
             c = "exponential c" if shape == "exponential" else "power"
             text = f"{self.at_9m_m:+.2f} m at 9 m, {c} {self.curvature:.2f}"
-        return f"{self.family}: from {self.start_m:.2f} m, {text}; person x{self.person_scale:.3f}"
+        return (
+            f"{self.family}: from {self.start_m:.2f} m, {text}; person x{self.person_scale:.3f}, "
+            f"turning {self.turn_sigma_deg:.0f} deg"
+        )
 
 
 def seed_use(seed: int) -> str:
@@ -118,7 +129,9 @@ def _draw(family: Family, seed: int) -> WorldDraw:
         at_9m, curvature = 9.0 * float(rng.uniform(0.0, 0.5)), float(rng.uniform(1.0, 3.0))
     elif family == "undershoot":
         at_9m = float(rng.uniform(-0.4, -0.05))
-    return WorldDraw(family, int(seed), start, at_9m, curvature, scale)
+    # Drawn last, so that the draws above are those of the worlds before it was added.
+    turn = float(rng.uniform(*TURN_SIGMA_RANGE_DEG))
+    return WorldDraw(family, int(seed), start, at_9m, curvature, scale, turn)
 
 
 def draw_world(base: SimConfig, family: Family, seed: int) -> tuple[SimConfig, WorldDraw]:
@@ -131,10 +144,11 @@ def draw_world(base: SimConfig, family: Family, seed: int) -> tuple[SimConfig, W
         overshoot_at_9m_m=draw.at_9m_m,
         overshoot_curvature=draw.curvature,
     )
+    keypoints = replace(base.keypoints, turn_sigma_deg=draw.turn_sigma_deg)
     body = replace(
         base.body,
         male_fraction=1.0,
         male_sh_m=ASSUMED_SH_M * draw.person_scale,
         relative_spread=0.0,
     )
-    return replace(base, depth=depth, body=body), draw
+    return replace(base, depth=depth, keypoints=keypoints, body=body), draw

@@ -61,7 +61,7 @@ TRACK_ID = 1
 
 # Random streams per run (np.random.default_rng((seed, stream))): adding one does not change
 # the others.
-_PERSON, _DETECT, _JITTER, _CONF, _LEAN, _COMMON, _EDGE, _SPIKE, _MOTION, _PLACE = range(10)
+_PERSON, _DETECT, _JITTER, _CONF, _LEAN, _COMMON, _EDGE, _SPIKE, _MOTION, _PLACE, _TURN = range(11)
 
 
 def camera_for(config: SimConfig) -> CameraIntrinsics:
@@ -159,6 +159,12 @@ class SimRun:
         lean_deg = np.where(lean_ids >= 0, lean_deg + kc.lean_event_deg, lean_deg)
         self.lean_rad = np.radians(lean_deg)
         self.pitch_rad = trajectory.pitch_rad + self.lean_rad
+        # Turning: a slow yaw about the body's vertical axis (its own stream: the others'
+        # draws do not change with it).
+        self.yaw_rad = trajectory.yaw_rad
+        if kc.turn_sigma_deg > 0:
+            turn = kc.turn_sigma_deg * _ar1(rng(_TURN), n, dt_s, kc.turn_tau_s)
+            self.yaw_rad = trajectory.yaw_rad + np.radians(turn)
 
         # True keypoints, projected.
         kp3 = np.stack(
@@ -169,7 +175,7 @@ class SimRun:
                     trajectory.y_m[k],
                     z[k],
                     self.pitch_rad[k],
-                    trajectory.yaw_rad[k],
+                    self.yaw_rad[k],
                 )
                 for k in range(n)
             ]
@@ -256,7 +262,7 @@ class SimRun:
             pitch_rad=float(self.pitch_rad[k]),
             shoulder_px=(true[5] + true[6]) / 2.0,
             hip_px=(true[11] + true[12]) / 2.0,
-            half_width_px=cam.fx_px * torso_half_width_m(self.person, tr.yaw_rad[k]) / tr.z_m[k],
+            half_width_px=cam.fx_px * torso_half_width_m(self.person, self.yaw_rad[k]) / tr.z_m[k],
             common=float(self.common[k]),
             edge=float(self.edge[k]),
             spike=None if sid < 0 else tuple(float(v) for v in self._spikes[sid]),  # type: ignore[arg-type]

@@ -35,7 +35,15 @@ estimator:
     max_rate_mps: 6.0              # relative speed allowed between two depth readings
     hold_s: 2.0                    # no depth this frame: the newest consistent one judges
     release_k_sigma: 1.5           # after a drop, drop again beyond this (hysteresis)
-    max_width_ratio: 1.0           # shoulder width / S-H length beyond this: torso tilted, drop
+    max_width_ratio: 1.0           # shoulder width / S-H length beyond this: torso tilted
+    # A tilted torso read from its shoulder width, with the person's own shoulder / S-H
+    # ratio learnt while upright (estimators/shoulders.py), on a frame without a depth its
+    # history vouches for; with one, the tilted keypoint is dropped. Development seeds 0-19
+    # (bench/configs/shoulders_unless_depth.yaml, by the rule of docs/depth-bias.md) against
+    # `drop`: smoother RMSE postures 50.31 -> 44.16 cm (NEES 1.41 -> 1.30), 7-10 m 67.59 ->
+    # 62.13, the unbiased families -0.2%, the closed loop within 1%. `shoulders` (on every
+    # tilted frame) cost the slight undershoot family 4.6% and was not kept.
+    on_tilt: shoulders_unless_depth
   keypoint_derivative:             # Algorithm 1's S-H derivative filter (its effect: bench/results/sh-filter/)
     enabled: false
     max_rate_mps: 3.0

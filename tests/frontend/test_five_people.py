@@ -60,3 +60,19 @@ def test_five_people_depth_along_line_and_pinhole(five_people, five_people_peopl
     assert np.abs(err).mean() < 0.12
     # torsos at roughly 1.8 to 2.8 m (the data's README)
     assert table[:, 1].min() > 1.7 and table[:, 1].max() < 2.9
+
+
+def test_five_people_shoulder_ratio_reads_upright(five_people, five_people_people) -> None:  # type: ignore[no-untyped-def]
+    """The real people's shoulder width over S-H length, as YOLO11n-pose places the joints:
+    0.52-0.67 (printed), below `keypoint_check.upright_width_ratio` (0.9), so upright frames
+    teach `on_tilt: shoulders` its ratio, and well below a square-on skeleton's 0.76 (the
+    reason estimators/shoulders.py learns r per person rather than assuming one)."""
+    _color, depth_m, intrinsics = five_people
+    builder = MeasurementBuilder(FrontendConfig(), intrinsics)
+    ratios = []
+    for p in five_people_people:
+        line = builder.analyse(p, depth_m).line
+        assert line is not None and line.shoulder_width_px is not None
+        ratios.append(line.shoulder_width_px / line.sh_px)
+    print("\nfive_people shoulder width / S-H length:", *(f"{r:.3f}" for r in sorted(ratios)))
+    assert min(ratios) > 0.5 and max(ratios) < 0.7

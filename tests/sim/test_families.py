@@ -19,6 +19,7 @@ from cbgraph.sim.families import (
     FAMILIES,
     HELD_BACK_SEEDS,
     PERSON_SCALE_RANGE,
+    TURN_SIGMA_RANGE_DEG,
     draw_world,
     seed_use,
 )
@@ -45,9 +46,12 @@ def test_every_draw_lies_in_its_familys_ranges(seed: int, family: str) -> None:
     assert at[1] == pytest.approx(b9, abs=1e-12)
     assert cfg.body.male_sh_m == pytest.approx(0.50 * draw.person_scale)
     assert cfg.body.male_fraction == 1.0 and cfg.body.relative_spread == 0.0
+    assert TURN_SIGMA_RANGE_DEG[0] <= draw.turn_sigma_deg <= TURN_SIGMA_RANGE_DEG[1]
+    assert cfg.keypoints.turn_sigma_deg == draw.turn_sigma_deg
 
 
 def test_a_draw_changes_only_the_overshoot_and_the_person() -> None:
+    # (the person: size and turning)
     base = SimConfig()
     cfg, draw = draw_world(base, "exponential", 1000)
     same_depth = replace(
@@ -58,7 +62,8 @@ def test_a_draw_changes_only_the_overshoot_and_the_person() -> None:
         overshoot_curvature=base.depth.overshoot_curvature,
     )
     assert same_depth == base.depth
-    assert cfg.keypoints == base.keypoints and cfg.rate_hz == base.rate_hz
+    assert replace(cfg.keypoints, turn_sigma_deg=0.0) == base.keypoints
+    assert cfg.rate_hz == base.rate_hz
     assert cfg.depth.overshoot_shape == "exponential"
     # Deterministic in (family, seed); another family or seed draws anew.
     assert draw_world(base, "exponential", 1000) == (cfg, draw)
@@ -92,6 +97,19 @@ def test_seeds_are_split_by_use() -> None:
         "development",
     ]
     assert list(HELD_BACK_SEEDS) == [1000, 1001, 1002, 1003, 1004]
+
+
+def test_the_turning_is_drawn_after_the_rest() -> None:
+    """Drawn last from the family's stream (seed, 7919, family index), so that every earlier
+    draw, the overshoot and the person's size, is the one the worlds had before turning was
+    added: the stream replayed by hand for seed 1000's exponential world."""
+    draw = draw_world(SimConfig(), "exponential", 1000)[1]
+    rng = np.random.default_rng((1000, 7919, FAMILIES.index("exponential")))
+    start, scale = rng.uniform(3.5, 4.5), rng.uniform(0.85, 1.12)
+    at_9m, curvature = rng.uniform(0.3, 2.5), rng.uniform(1.5, 4.0)
+    turn = rng.uniform(0.0, 25.0)
+    got = (draw.start_m, draw.person_scale, draw.at_9m_m, draw.curvature, draw.turn_sigma_deg)
+    assert got == pytest.approx((start, scale, at_9m, curvature, turn), rel=0, abs=0)
 
 
 @pytest.mark.parametrize("name", ["default", "paper"])

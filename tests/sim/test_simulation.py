@@ -212,3 +212,26 @@ def test_sim_section_loads_from_yaml_and_names_bad_keys(tmp_path) -> None:  # ty
         ConfigError, match=r"c\.yaml: unknown key 'sim\.depth\.holes'; known keys: fx_px, "
     ):
         load_config(path)
+
+
+def test_turning_narrows_the_shoulders_and_leaves_the_sh_line() -> None:
+    """`keypoints.turn_sigma_deg`: the true shoulder width shrinks by cos(yaw) of the drawn
+    turn while the true S-H length stays what it was without turning (the S-H midpoints lie
+    on the axis the body turns about); the other streams do not change."""
+    still = simulate("continuous", 3, max_duration_s=4.0)
+    turning_cfg = replace(SimConfig(), keypoints=replace(KeypointSimConfig(), turn_sigma_deg=20.0))
+    turning = simulate("continuous", 3, turning_cfg, max_duration_s=4.0)
+    yaw = turning.yaw_rad - still.yaw_rad
+    assert 5.0 < np.degrees(np.std(yaw)) < 35.0  # an AR(1) of sigma 20 deg over 4 s
+
+    def lengths(run):  # type: ignore[no-untyped-def]
+        kp = run.true_keypoints_xy
+        width = np.linalg.norm(kp[:, 5] - kp[:, 6], axis=-1)
+        sh = np.linalg.norm((kp[:, 5] + kp[:, 6]) / 2 - (kp[:, 11] + kp[:, 12]) / 2, axis=-1)
+        return width, sh
+
+    (w0, sh0), (w1, sh1) = lengths(still), lengths(turning)
+    np.testing.assert_allclose(sh1, sh0, rtol=2e-3)  # perspective only: the midpoint moves
+    # continuous faces the camera (yaw 0): the width scales by cos(turn), to perspective
+    np.testing.assert_allclose(w1 / w0, np.cos(yaw), rtol=0.02)
+    np.testing.assert_array_equal(turning.truth_m, still.truth_m)

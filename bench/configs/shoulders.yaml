@@ -1,0 +1,8 @@
+# default.yaml with a torso tilted towards the camera read from its shoulder width instead of
+# dropped (`keypoint_check.on_tilt: shoulders`, estimators/shoulders.py): the person's own
+# shoulder width over S-H length, learnt while upright, turns the shoulders into an S-H length.
+#   PYTHONPATH=. python bench/dev_sweep.py --config bench/configs/shoulders.yaml --seeds 20
+extends: default
+estimator:
+  keypoint_check:
+    on_tilt: shoulders

@@ -1,0 +1,11 @@
+# bench/configs/shoulders.yaml with the shoulders standing in only on a frame without a depth
+# reading its history vouches for (`keypoint_check.on_tilt: shoulders_unless_depth`). Written
+# after shoulders.yaml's sweep had been read: it cost the `undershoot` family 4.6% (12.12 ->
+# 12.68 cm), lying people whose depth was good and whose shoulder reading, calibrated by a
+# scale not yet taught, pulled the estimate (development seeds 13, 16, 18: persons x1.05-1.11).
+#   PYTHONPATH=. python bench/dev_sweep.py --config bench/configs/shoulders_unless_depth.yaml --seeds 20
+extends: default
+# Now default.yaml's own setting (2026-12-23): this file reruns it.
+estimator:
+  keypoint_check:
+    on_tilt: shoulders_unless_depth

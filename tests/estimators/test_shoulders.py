@@ -1,0 +1,169 @@
+"""A torso tilted towards the camera read from its shoulder width (`keypoint_check.on_tilt:
+shoulders`, estimators/shoulders.py): hand-worked values."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import pytest
+
+from estimators.base import EstimatorStats, MeasurementGuard, Readings
+from estimators.config import (
+    DepthNoiseConfig,
+    EstimatorConfig,
+    KeypointCheckConfig,
+    KeypointNoiseConfig,
+)
+from estimators.records import Measurement
+from estimators.registry import create
+from estimators.shoulders import ShoulderRatio
+
+TENTH_S_NS = 100_000_000
+SIGMA_KP = 0.2  # constant keypoint sigma, m
+
+
+def check(**changes: object) -> KeypointCheckConfig:
+    base = KeypointCheckConfig(
+        enabled=True,
+        max_width_ratio=1.0,
+        on_tilt="shoulders",
+        upright_width_ratio=0.9,
+        shoulder_frames=4,
+        shoulder_min_frames=3,
+        shoulder_relative_sigma=0.1,
+    )
+    return dataclasses.replace(base, **changes)  # type: ignore[arg-type]
+
+
+def test_the_ratio_is_the_median_of_the_last_upright_frames() -> None:
+    ratio = ShoulderRatio(check())
+    for width in (60.0, 70.0):
+        ratio.observe(1, 100.0, width)
+    assert ratio.ratio is None  # 2 upright frames, 3 needed
+    assert ratio.keypoint_m(8.0, 40.0, 60.0) is None
+    ratio.observe(1, 100.0, 95.0)  # 0.95 > 0.9: tilted, not learnt from
+    assert ratio.ratio is None
+    ratio.observe(1, 100.0, 80.0)
+    assert ratio.ratio == pytest.approx(0.70)  # median of 0.6, 0.7, 0.8
+    ratio.observe(1, 100.0, 90.0)  # exactly 0.9: upright
+    assert ratio.ratio == pytest.approx(0.75)  # median of 0.6, 0.7, 0.8, 0.9
+    ratio.observe(1, 50.0, 45.0)  # the fifth pushes 0.6 out (4 kept)
+    assert ratio.ratio == pytest.approx(0.85)  # median of 0.7, 0.8, 0.9, 0.9
+    # kp r sh / width: 8 m * 0.85 * 40 px / 60 px = 4.5333 m
+    assert ratio.keypoint_m(8.0, 40.0, 60.0) == pytest.approx(8.0 * 0.85 * 40.0 / 60.0)
+
+
+def test_another_person_forgets_the_ratio() -> None:
+    ratio = ShoulderRatio(check())
+    for _ in range(3):
+        ratio.observe(1, 100.0, 60.0)
+    assert ratio.ratio == pytest.approx(0.6)
+    ratio.observe(2, 100.0, 80.0)
+    assert ratio.ratio is None
+    ratio.observe(2, 100.0, 80.0)
+    ratio.observe(2, 100.0, 80.0)
+    assert ratio.ratio == pytest.approx(0.8)
+    ratio.reset()
+    assert ratio.ratio is None
+
+
+def guard(on_tilt: str = "shoulders") -> tuple[MeasurementGuard, EstimatorStats]:
+    config = EstimatorConfig(
+        depth_noise=DepthNoiseConfig(kind="paper"),
+        keypoint_noise=KeypointNoiseConfig(kind="constant", sigma_m=SIGMA_KP),
+        keypoint_check=check(on_tilt=on_tilt),
+    )
+    stats = EstimatorStats()
+    return MeasurementGuard(config, stats), stats
+
+
+def body(k: int, keypoint_m: float, sh_px: float, width_px: float) -> Measurement:
+    return Measurement(
+        t_ns=k * TENTH_S_NS,
+        keypoint_m=keypoint_m,
+        sh_px=sh_px,
+        shoulder_width_px=width_px,
+        track_id=7,
+    )
+
+
+def test_a_tilted_torso_reads_from_its_shoulders() -> None:
+    g, stats = guard()
+    # Upright at 6 m: 100 px S-H, 70 px shoulders (r = 0.7), three frames.
+    for k in range(3):
+        assert g.readings(body(k, 6.0, 100.0, 70.0)).keypoint_m == 6.0
+    # Lying down head first at 6 m: the S-H line shortens to 34 px, so the pinhole model
+    # reads 6 * 100 / 34 = 17.65 m; the shoulders still span 70 px.
+    r = g.readings(body(3, 6.0 * 100.0 / 34.0, 34.0, 70.0))
+    assert r.keypoint_m == pytest.approx(6.0)  # 17.647 * 0.7 * 34 / 70
+    # sigma: the constant 0.2 m with 10% of 6 m, sqrt(0.2^2 + 0.6^2) = 0.6325 m
+    assert r.keypoint_sigma_m == pytest.approx(math.hypot(0.2, 0.6))
+    assert r.teaches is False  # a shoulder reading never teaches the scale
+    assert (stats.keypoint_from_shoulders, stats.keypoint_foreshortened) == (1, 0)
+
+
+def test_before_a_ratio_is_learnt_or_with_drop_a_tilted_keypoint_goes() -> None:
+    g, stats = guard()
+    g.readings(body(0, 6.0, 100.0, 70.0))
+    assert g.readings(body(1, 17.6, 34.0, 70.0)) == Readings(None, None, None, None, False)
+    assert (stats.keypoint_from_shoulders, stats.keypoint_foreshortened) == (0, 1)
+    g, stats = guard(on_tilt="drop")
+    for k in range(3):
+        g.readings(body(k, 6.0, 100.0, 70.0))
+    assert g.readings(body(3, 17.6, 34.0, 70.0)).keypoint_m is None
+    assert (stats.keypoint_from_shoulders, stats.keypoint_foreshortened) == (0, 1)
+
+
+def test_unless_depth_the_shoulders_stand_in_only_without_a_trusted_depth() -> None:
+    """`shoulders_unless_depth`: a tilted frame whose depth agrees with its history drops
+    the keypoint (as `drop`); one without depth, or with a depth the history does not
+    vouch for, reads the shoulders."""
+    g, stats = guard(on_tilt="shoulders_unless_depth")
+    for k in range(3):
+        m = dataclasses.replace(body(k, 6.0, 100.0, 70.0), depth_m=6.0)
+        assert g.readings(m).keypoint_m == 6.0
+    lying = body(3, 6.0 * 100.0 / 34.0, 34.0, 70.0)
+    # 6.0 m agrees with the three kept readings: trusted, so the tilted keypoint goes.
+    r = g.readings(dataclasses.replace(lying, depth_m=6.0))
+    assert (r.keypoint_m, r.depth_m) == (None, 6.0)
+    assert (stats.keypoint_from_shoulders, stats.keypoint_foreshortened) == (0, 1)
+    # No depth: the shoulders (within hold_s the trusted 6.0 m judges them, and agrees).
+    r = g.readings(dataclasses.replace(lying, t_ns=4 * TENTH_S_NS))
+    assert r.keypoint_m == pytest.approx(6.0) and r.depth_m is None
+    # A depth of 3.0 m that none of the kept readings agrees with (a reflection): not
+    # trusted, the shoulders stay.
+    r = g.readings(dataclasses.replace(lying, t_ns=5 * TENTH_S_NS, depth_m=3.0))
+    assert r.keypoint_m == pytest.approx(6.0) and r.depth_m == 3.0
+    assert (stats.keypoint_from_shoulders, stats.keypoint_foreshortened) == (2, 1)
+
+
+def test_a_lost_track_forgets_the_ratio() -> None:
+    g, stats = guard()
+    for k in range(3):
+        g.readings(body(k, 6.0, 100.0, 70.0))
+    g.reset(keep_stamp=True)
+    assert g.readings(body(3, 17.6, 34.0, 70.0)).keypoint_m is None
+    assert stats.keypoint_foreshortened == 1
+
+
+@pytest.mark.parametrize("kind", ["ekf", "smoother"])
+def test_both_estimators_follow_a_person_lying_down(kind: str) -> None:
+    """Upright at 6 m for 1 s, then lying for 1 s: the estimate stays on the shoulder
+    reading (6 m), where with `drop` it would have no keypoint at all."""
+    config = EstimatorConfig(
+        kind=kind,  # type: ignore[arg-type]
+        keypoint_noise=KeypointNoiseConfig(kind="constant", sigma_m=SIGMA_KP),
+        keypoint_check=check(),
+    )
+    estimator = create(config)
+    estimate = None
+    for k in range(20):
+        lying = k >= 10
+        sh = 34.0 if lying else 100.0
+        m = dataclasses.replace(body(k, 6.0 * 100.0 / sh, sh, 70.0), t_ns=k * 50_000_000)
+        estimate = estimator.update(m)
+        assert estimate.keypoint_used
+    assert estimate is not None
+    assert estimate.distance_m == pytest.approx(6.0, abs=1e-6)
+    assert estimator.stats.keypoint_from_shoulders == 10
