@@ -116,7 +116,7 @@ class EstimatorStats:
     ego_implausible: int = 0  # of those, a velocity given but beyond MAX_EGO_MPS
     keypoint_rejected: int = 0  # keypoints dropped by `keypoint_check` (depth disagreed)
     keypoint_foreshortened: int = 0  # of those, for the torso's tilt (`max_width_ratio`)
-    # tilted keypoints read from the shoulder width instead (`keypoint_check.on_tilt`)
+    # tilted keypoints read from the shoulder width and kept (`keypoint_check.on_tilt`)
     keypoint_from_shoulders: int = 0
     keypoint_derivative_rejected: int = 0  # keypoints dropped by `keypoint_derivative`
     depth_second_surface: int = 0  # frames whose depth came from `Measurement.depth_alt_m`
@@ -379,15 +379,12 @@ class MeasurementGuard:
         if self._depth_history is not None and keypoint_m is not None and tilted:
             keypoint_m, kp_sigma = self._from_shoulders(measurement, keypoint_m)
             from_shoulders = keypoint_m is not None
-            if from_shoulders:
-                self.stats.keypoint_from_shoulders += 1
-            else:
+            if not from_shoulders:
                 self.stats.keypoint_rejected += 1
                 self.stats.keypoint_foreshortened += 1
         elif self._shoulders is not None and keypoint_m is not None:
             width, sh = measurement.shoulder_width_px, measurement.sh_px
-            if usable(width) and usable(sh) and sh is not None and sh > 0:
-                assert width is not None
+            if width is not None and sh is not None and usable(width) and usable(sh):
                 self._shoulders.observe(measurement.track_id, sh, width)
         depth_trusted = True  # the keypoint check off: no history to judge by
         check_m, check_sigma = keypoint_m, kp_sigma
@@ -406,10 +403,10 @@ class MeasurementGuard:
                 and cfg.keypoint_check.on_tilt == "shoulders_unless_depth"
             ):
                 # The shoulders stand in only where no trusted depth reading does.
-                self.stats.keypoint_from_shoulders -= 1
                 self.stats.keypoint_rejected += 1
                 self.stats.keypoint_foreshortened += 1
                 keypoint_m, kp_sigma = None, None
+        self.stats.keypoint_from_shoulders += from_shoulders and keypoint_m is not None
         teaches = (
             depth_trusted
             and not from_shoulders
