@@ -429,13 +429,13 @@ class MeasurementGuard:
         self, measurement: Measurement, keypoint_m: float
     ) -> tuple[float | None, float | None]:
         """(kp_w, sigma) of a tilted torso from its shoulder width (`estimators.shoulders`),
-        or (None, None): `on_tilt: drop`, no ratio learnt for this person yet, or kp_w
-        implausible."""
+        or (None, None): `on_tilt: drop`, no ratio learnt for this person (this track id)
+        yet, a length that is no positive number, or kp_w implausible."""
         shoulders = self._shoulders
         width, sh = measurement.shoulder_width_px, measurement.sh_px
-        if shoulders is None or width is None or sh is None:
+        if shoulders is None or width is None or sh is None or not (usable(width) and usable(sh)):
             return None, None
-        kp_w = shoulders.keypoint_m(keypoint_m, sh, width)
+        kp_w = shoulders.keypoint_m(measurement.track_id, keypoint_m, sh, width)
         if kp_w is None or not _plausible_reading(kp_w):
             return None, None
         cfg = self.config

@@ -268,7 +268,9 @@ class KeypointCheckConfig:
     `shoulder_min_frames`; its sigma adds `shoulder_relative_sigma` of the distance).
     Counted in `stats.keypoint_from_shoulders`; exact for the pinhole monocular model.
     `shoulders_unless_depth`: the same, but only on a frame without a depth reading its
-    history vouches for (one with such a depth drops the tilted keypoint, as `drop`).
+    history vouches for; one with such a depth drops the tilted keypoint, after the check
+    has judged the shoulder reading against that depth (which sets the check's hysteresis,
+    as for any keypoint, where `drop` leaves it alone).
     """
 
     enabled: bool = False
@@ -294,6 +296,11 @@ class KeypointCheckConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"keypoint_check.{name} must be an integer >= 1, got {value}")
+        if self.shoulder_min_frames > self.shoulder_frames:
+            raise ValueError(
+                f"keypoint_check.shoulder_min_frames ({self.shoulder_min_frames}) must be at "
+                f"most shoulder_frames ({self.shoulder_frames}): no ratio could be learnt"
+            )
         rel = self.release_k_sigma
         if not (math.isfinite(rel) and 0 < rel <= self.k_sigma):
             raise ValueError(

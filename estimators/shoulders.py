@@ -42,7 +42,9 @@ class ShoulderRatio:
 
     def observe(self, track_id: int | None, sh_px: float, width_px: float) -> None:
         """Keep this frame's ratio if the torso is upright (at most `upright_width_ratio`);
-        a new `track_id` (another person) forgets the ratios learnt so far."""
+        a new `track_id` (another person) forgets the ratios learnt so far. Every upright
+        frame's geometry counts, whatever the depth says of its distance: the ratio is a
+        shape, and one misplaced joint moves a median of many frames little."""
         if track_id != self._track_id:
             self._ratios.clear()
             self._track_id = track_id
@@ -57,11 +59,14 @@ class ShoulderRatio:
             return None
         return statistics.median(self._ratios)
 
-    def keypoint_m(self, keypoint_m: float, sh_px: float, width_px: float) -> float | None:
+    def keypoint_m(
+        self, track_id: int | None, keypoint_m: float, sh_px: float, width_px: float
+    ) -> float | None:
         """kp_w = kp r sh_px / width_px, metres (the module docstring), or None while no
-        ratio is learnt."""
+        ratio is learnt for `track_id` (another person's is not theirs) or a length is not
+        a positive number."""
         r = self.ratio
-        if r is None:
+        if r is None or track_id != self._track_id or not (sh_px > 0 and width_px > 0):
             return None
         return keypoint_m * r * sh_px / width_px
 

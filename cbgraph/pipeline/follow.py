@@ -101,7 +101,10 @@ class _DroneCamera:
             if f.command is not None and f.last_t_ns is not None:
                 f.drone.step(f.command, (t_ns - f.last_t_ns) / 1e9, f.tau_v_s, f.tau_r_s)
             f.last_t_ns = t_ns
-            pose = relative_pose(f.drone, self.trajectory, k, float(self.sim_run.pitch_rad[k]))
+            run = self.sim_run
+            pose = relative_pose(
+                f.drone, self.trajectory, k, float(run.pitch_rad[k]), float(run.yaw_rad[k])
+            )
             # Camera axis velocity, positive away from the person (Measurement's convention).
             ego = -f.drone.forward_speed_mps()
             frame, f.target_u_px = self.sensor.frame(k, t_ns, pose, ego)

@@ -66,7 +66,7 @@ SAFETY_BAND_M: tuple[float, float] = (3.0, 10.0)
 FOLLOW_SCENARIOS: tuple[str, ...] = OUTDOOR_SCENARIOS
 TRUTH = "truth"
 
-# Random streams of the closed loop's own per-frame draws, offset from SimRun's (0..8) so
+# Random streams of the closed loop's own per-frame draws, offset from SimRun's (0..10) so
 # that a seed gives the same person, jitter and depth errors as the open-loop run.
 _DETECT, _CONF, _MOTION = 100, 101, 102
 
@@ -156,9 +156,10 @@ class DroneState:
 
 
 def relative_pose(
-    drone: DroneState, trajectory: Trajectory, k: int, pitch_rad: float
+    drone: DroneState, trajectory: Trajectory, k: int, pitch_rad: float, yaw_rad: float
 ) -> RelativePose:
-    """Frame k's person (world X = z_m[k], Y = x_m[k]) seen from the drone's level camera."""
+    """Frame k's person (world X = z_m[k], Y = x_m[k]) seen from the drone's level camera,
+    with the body's pitch and yaw of the open-loop run (its lean and turning included)."""
     dx = float(trajectory.z_m[k]) - drone.x_m
     dy = float(trajectory.x_m[k]) - drone.y_m
     c, s = math.cos(drone.heading_rad), math.sin(drone.heading_rad)
@@ -167,7 +168,7 @@ def relative_pose(
         y_m=float(trajectory.y_m[k]) + drone.alt_m,
         z_m=c * dx + s * dy,
         pitch_rad=pitch_rad,
-        yaw_rad=float(trajectory.yaw_rad[k]),
+        yaw_rad=yaw_rad,
     )
 
 

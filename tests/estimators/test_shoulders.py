@@ -41,7 +41,7 @@ def test_the_ratio_is_the_median_of_the_last_upright_frames() -> None:
     for width in (60.0, 70.0):
         ratio.observe(1, 100.0, width)
     assert ratio.ratio is None  # 2 upright frames, 3 needed
-    assert ratio.keypoint_m(8.0, 40.0, 60.0) is None
+    assert ratio.keypoint_m(1, 8.0, 40.0, 60.0) is None
     ratio.observe(1, 100.0, 95.0)  # 0.95 > 0.9: tilted, not learnt from
     assert ratio.ratio is None
     ratio.observe(1, 100.0, 80.0)
@@ -51,7 +51,11 @@ def test_the_ratio_is_the_median_of_the_last_upright_frames() -> None:
     ratio.observe(1, 50.0, 45.0)  # the fifth pushes 0.6 out (4 kept)
     assert ratio.ratio == pytest.approx(0.85)  # median of 0.7, 0.8, 0.9, 0.9
     # kp r sh / width: 8 m * 0.85 * 40 px / 60 px = 4.5333 m
-    assert ratio.keypoint_m(8.0, 40.0, 60.0) == pytest.approx(8.0 * 0.85 * 40.0 / 60.0)
+    assert ratio.keypoint_m(1, 8.0, 40.0, 60.0) == pytest.approx(8.0 * 0.85 * 40.0 / 60.0)
+    # Another person's ratio is not theirs; a length that is no positive number reads none.
+    assert ratio.keypoint_m(2, 8.0, 40.0, 60.0) is None
+    assert ratio.keypoint_m(1, 8.0, 40.0, 0.0) is None
+    assert ratio.keypoint_m(1, 8.0, -40.0, 60.0) is None
 
 
 def test_another_person_forgets_the_ratio() -> None:
@@ -99,8 +103,20 @@ def test_a_tilted_torso_reads_from_its_shoulders() -> None:
     assert r.keypoint_m == pytest.approx(6.0)  # 17.647 * 0.7 * 34 / 70
     # sigma: the constant 0.2 m with 10% of 6 m, sqrt(0.2^2 + 0.6^2) = 0.6325 m
     assert r.keypoint_sigma_m == pytest.approx(math.hypot(0.2, 0.6))
-    assert r.teaches is False  # a shoulder reading never teaches the scale
     assert (stats.keypoint_from_shoulders, stats.keypoint_foreshortened) == (1, 0)
+
+
+def test_a_shoulder_reading_never_teaches_the_scale() -> None:
+    """Even with a trusted depth that agrees with it (and the scale's own tilt test off):
+    the shoulder reading is calibrated by the scale, it does not teach it."""
+    g, _ = guard()
+    for k in range(3):
+        r = g.readings(dataclasses.replace(body(k, 6.0, 100.0, 70.0), depth_m=6.0))
+    assert r.teaches is True  # the third depth agrees with the two before it: trusted
+    lying = dataclasses.replace(body(3, 6.0 * 100.0 / 34.0, 34.0, 70.0), depth_m=6.0)
+    r = g.readings(lying)
+    assert r.keypoint_m == pytest.approx(6.0) and r.depth_m == 6.0
+    assert r.teaches is False
 
 
 def test_before_a_ratio_is_learnt_or_with_drop_a_tilted_keypoint_goes() -> None:
@@ -138,13 +154,36 @@ def test_unless_depth_the_shoulders_stand_in_only_without_a_trusted_depth() -> N
     assert (stats.keypoint_from_shoulders, stats.keypoint_foreshortened) == (2, 1)
 
 
-def test_a_lost_track_forgets_the_ratio() -> None:
-    g, stats = guard()
+@pytest.mark.parametrize("kind", ["ekf", "smoother"])
+def test_a_new_person_is_not_read_with_the_last_ones_ratio(kind: str) -> None:
+    """A lost track (`forget_track`) keeps the ratio for the same track id (the person
+    back); another track id, tilted from its first frame, gets no shoulder reading until
+    its own upright frames teach one; `reset` forgets it."""
+    config = EstimatorConfig(
+        kind=kind,  # type: ignore[arg-type]
+        keypoint_noise=KeypointNoiseConfig(kind="constant", sigma_m=SIGMA_KP),
+        keypoint_check=check(),
+    )
+    estimator = create(config)
+    step_ns = 50_000_000
     for k in range(3):
-        g.readings(body(k, 6.0, 100.0, 70.0))
-    g.reset(keep_stamp=True)
-    assert g.readings(body(3, 17.6, 34.0, 70.0)).keypoint_m is None
-    assert stats.keypoint_foreshortened == 1
+        estimator.update(dataclasses.replace(body(k, 6.0, 100.0, 70.0), t_ns=k * step_ns))
+    estimator.forget_track()  # type: ignore[attr-defined]
+    lying = body(3, 6.0 * 100.0 / 34.0, 34.0, 70.0)
+    assert estimator.update(dataclasses.replace(lying, t_ns=3 * step_ns)).keypoint_used
+    other = dataclasses.replace(lying, t_ns=4 * step_ns, track_id=8)
+    assert not estimator.update(other).keypoint_used
+    assert estimator.stats.keypoint_from_shoulders == 1
+    assert estimator.stats.keypoint_foreshortened == 1
+    estimator.reset()
+    assert not estimator.update(dataclasses.replace(lying, t_ns=5 * step_ns)).keypoint_used
+
+
+def test_no_ratio_could_be_learnt_is_refused() -> None:
+    with pytest.raises(
+        ValueError, match=r"shoulder_min_frames \(5\) must be at most shoulder_frames \(4\)"
+    ):
+        check(shoulder_min_frames=5)
 
 
 @pytest.mark.parametrize("kind", ["ekf", "smoother"])

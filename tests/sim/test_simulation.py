@@ -235,3 +235,15 @@ def test_turning_narrows_the_shoulders_and_leaves_the_sh_line() -> None:
     # continuous faces the camera (yaw 0): the width scales by cos(turn), to perspective
     np.testing.assert_allclose(w1 / w0, np.cos(yaw), rtol=0.02)
     np.testing.assert_array_equal(turning.truth_m, still.truth_m)
+    # The other streams draw what they drew: the lean, the keypoints' jitter and placement
+    # around the true points, the reflection spikes
+    np.testing.assert_array_equal(turning.lean_rad, still.lean_rad)
+    # (the placement error scales with the S-H length in the image, which perspective moves
+    # by under 0.2%: a few hundredths of a pixel)
+    np.testing.assert_allclose(
+        turning.keypoints_xy - turning.true_keypoints_xy,
+        still.keypoints_xy - still.true_keypoints_xy,
+        rtol=0,
+        atol=0.05,
+    )
+    np.testing.assert_array_equal(turning.spike_id, still.spike_id)
