@@ -118,8 +118,8 @@ class DepthNoiseConfig:
         which the depth's lasting error grows towards the side by a sigma learnt from the
         depth's disagreement with the (calibrated) keypoint (`estimators.edge`; needs
         `Measurement.edge_fraction`); carried as part of the wavy error.
-    edge_learn_s (1.0): the edge's prior, 0 m (the sides as good as the centre), counts as
-        this many seconds of readings at a side.
+    edge_learn_s (1.0): the edge's prior, `edge_prior_m` (0: the sides as good as the
+        centre), counts as this many seconds of readings at a side.
     overshoot_learn_weights ("interval"): how the fit weighs a frame: "interval", by its
         interval in seconds; "information", by its interval times its information on the
         overshoot's variance, (sigma_0^2 x^2 / (v0 + sigma_0^2 x^2))^2 of a frame with no
@@ -145,6 +145,7 @@ class DepthNoiseConfig:
     overshoot_learn_bands_grow_from: Literal["any", "seen"] = "any"
     edge_band_fraction: float = bounded(0.0, ge=0, lt=0.5)
     edge_learn_s: float = bounded(1.0, gt=0, le=3600)
+    edge_prior_m: float = bounded(0.0, ge=0, le=10)
     overshoot_learn_weights: Literal["interval", "information"] = "interval"
 
     def __post_init__(self) -> None:

@@ -11,14 +11,15 @@ keypoint distance (calibrated by the person's scale where the state has it) both
 so their difference r = d - kp has the variance v0 + sigma_e^2 g^2 (v0: their other
 errors). A least-squares fit of that in g^2,
 
-    sigma_e^2 = sum_k w_k g_k^2 (r_k^2 - v0_k) / (T0 + sum_k w_k g_k^4),
+    sigma_e^2 = (T0 sigma_p^2 + sum_k w_k g_k^2 (r_k^2 - v0_k)) / (T0 + sum_k w_k g_k^4),
 
-w_k the frame's interval in seconds (at most `MAX_WEIGHT_S` over a gap), the prior (0 m:
-the sides as good as the centre) counting as T0 = `edge_learn_s` seconds of readings at a
-side. Only frames within the overshoot's start count (past it the overshoot is in r too),
-and only those the keypoint check vouches for, with the torso upright (as for the
-overshoot). The keypoint's own error near a side (a line partly outside the image) is
-attributed to the depth too: the variance then errs on the safe side. The evidence belongs
+w_k the frame's interval in seconds (at most `MAX_WEIGHT_S` over a gap), the prior
+sigma_p = `edge_prior_m` (0 m: the sides as good as the centre) counting as T0 =
+`edge_learn_s` seconds of readings at a side.
+Only frames within the overshoot's start count (past it the overshoot is in r too), and
+only those the keypoint check vouches for, with the torso upright (as for the overshoot).
+The keypoint's own error near a side (a line partly outside the image) is attributed to the
+depth too: the variance then errs on the safe side. The evidence belongs
 to the camera: a new track keeps it; `reset` forgets it.
 """
 
@@ -41,8 +42,9 @@ class EdgeEvidence:
         self.enabled = self.band > 0
         self.start_m = config.overshoot_start_m
         self._prior_weight = config.edge_learn_s
+        self._prior_num = config.edge_learn_s * config.edge_prior_m**2
         self.frames = 0  # frames counted
-        self._num = 0.0
+        self._num = self._prior_num
         self._den = self._prior_weight
 
     def ramp(self, edge_fraction: float | None) -> float:
@@ -88,5 +90,5 @@ class EdgeEvidence:
     def reset(self) -> None:
         """Back to the prior alone."""
         self.frames = 0
-        self._num = 0.0
+        self._num = self._prior_num
         self._den = self._prior_weight

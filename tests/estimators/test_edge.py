@@ -71,6 +71,20 @@ def test_the_ramp_and_the_fit_by_hand() -> None:
     assert (edge.frames, edge.sigma_at_side_m) == (0, 0.0)
 
 
+def test_a_prior_stands_until_readings_overrule_it() -> None:
+    """`edge_prior_m` 0.1 as 1 s (`edge_learn_s`): num starts at 1 * 0.01, so the sigma at
+    the side is 0.1 m before any reading; after the same 1 s at 0.05 as above, num 0.01 +
+    0.035, den 1.0625; `reset` goes back to the prior."""
+    edge = EdgeEvidence(replace(_noise(), edge_prior_m=0.1))
+    assert edge.sigma_at_side_m == pytest.approx(0.1, rel=1e-12)
+    assert edge.sigma_m(0.05) == pytest.approx(0.05, rel=1e-12)
+    for _ in range(30):
+        edge.add(1 / 30, 0.05, 3.4, 3.0, 0.01, 0.01)
+    assert edge.sigma_at_side_m == pytest.approx(math.sqrt(0.045 / 1.0625), rel=1e-12)
+    edge.reset()
+    assert edge.sigma_at_side_m == pytest.approx(0.1, rel=1e-12)
+
+
 def test_off_it_is_zero_everywhere() -> None:
     edge = EdgeEvidence(DepthNoiseConfig(kind="d435i"))
     edge.add(1 / 30, 0.0, 5.0, 3.0, 0.0, 0.0)
