@@ -5,6 +5,8 @@
 #   PYTHONPATH=. python bench/dev_sweep.py --config bench/configs/history6.yaml --seeds 20
 extends: default
 estimator:
+  depth_noise:
+    edge_prior_m: 0.0   # as measured: before default.yaml's 0.1 (2026-12-23)
   keypoint_check:
     on_tilt: drop   # as measured: before default.yaml's shoulders (2026-12-23)
     history: 6

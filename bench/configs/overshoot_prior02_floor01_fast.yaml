@@ -8,6 +8,7 @@
 extends: default
 estimator:
   depth_noise:
+    edge_prior_m: 0.0   # as measured: before default.yaml's 0.1 (2026-12-23)
     overshoot_sigma_per_m: 0.2
     overshoot_learn_floor: fixed
     overshoot_learn_floor_per_m: 0.1

@@ -4,5 +4,7 @@
 #   PYTHONPATH=. python bench/dev_sweep.py --config bench/configs/shoulders.yaml --seeds 20
 extends: default
 estimator:
+  depth_noise:
+    edge_prior_m: 0.0   # as measured: before default.yaml's 0.1 (2026-12-23)
   keypoint_check:
     on_tilt: shoulders

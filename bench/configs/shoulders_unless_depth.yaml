@@ -5,7 +5,9 @@
 # scale not yet taught, pulled the estimate (development seeds 13, 16, 18: persons x1.05-1.11).
 #   PYTHONPATH=. python bench/dev_sweep.py --config bench/configs/shoulders_unless_depth.yaml --seeds 20
 extends: default
-# Now default.yaml's own setting (2026-12-23): this file reruns it.
+# default.yaml's on_tilt since 2026-12-23; with edge_prior_m 0, the default as measured.
 estimator:
+  depth_noise:
+    edge_prior_m: 0.0   # as measured: before default.yaml's 0.1 (2026-12-23)
   keypoint_check:
     on_tilt: shoulders_unless_depth

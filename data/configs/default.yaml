@@ -88,6 +88,11 @@ estimator:
     # -> 1.38 (93.1 -> 93.4% within 2 sigma), 2-4 m 1.06 -> 0.99, every RMSE unchanged.
     edge_band_fraction: 0.1
     edge_learn_s: 1.0
+    # Its prior, 0.1 m at a side (not 0): at 2-4 m a keypoint sigma of about 12 cm cannot
+    # show the fit a 13 cm error near a side. Development seeds 0-19 (bench/configs/
+    # edge_prior01.yaml, by the rule of docs/depth-bias.md): lateral NEES 1.23 -> 1.04 (94.4
+    # -> 95.4% within 2 sigma), 2-4 m 0.95 -> 0.83, every RMSE and the closed loop unchanged.
+    edge_prior_m: 0.1
   keypoint_noise:
     kind: proportional
     relative: 0.06
