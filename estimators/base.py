@@ -163,6 +163,14 @@ def _tilted(measurement: Measurement, max_width_ratio: float) -> bool:
     )
 
 
+def _torso_lengths_px(measurement: Measurement) -> tuple[float, float] | None:
+    """(S-H length, shoulder width) in pixels when both are usable numbers, else None."""
+    sh, width = measurement.sh_px, measurement.shoulder_width_px
+    if sh is None or width is None or not (usable(sh) and usable(width)):
+        return None
+    return sh, width
+
+
 class DepthHistory:
     """The last `config.history` valid depth readings, to tell a depth reading that follows
     its own recent track from a spike (see `KeypointCheckConfig`)."""
@@ -383,9 +391,9 @@ class MeasurementGuard:
                 self.stats.keypoint_rejected += 1
                 self.stats.keypoint_foreshortened += 1
         elif self._shoulders is not None and keypoint_m is not None:
-            width, sh = measurement.shoulder_width_px, measurement.sh_px
-            if width is not None and sh is not None and usable(width) and usable(sh):
-                self._shoulders.observe(measurement.track_id, sh, width)
+            lengths = _torso_lengths_px(measurement)
+            if lengths is not None:
+                self._shoulders.observe(measurement.track_id, *lengths)
         depth_trusted = True  # the keypoint check off: no history to judge by
         check_m, check_sigma = keypoint_m, kp_sigma
         if keypoint_scale is not None and keypoint_m is not None and kp_sigma is not None:
@@ -432,10 +440,10 @@ class MeasurementGuard:
         or (None, None): `on_tilt: drop`, no ratio learnt for this person (this track id)
         yet, a length that is no positive number, or kp_w implausible."""
         shoulders = self._shoulders
-        width, sh = measurement.shoulder_width_px, measurement.sh_px
-        if shoulders is None or width is None or sh is None or not (usable(width) and usable(sh)):
+        lengths = _torso_lengths_px(measurement)
+        if shoulders is None or lengths is None:
             return None, None
-        kp_w = shoulders.keypoint_m(measurement.track_id, keypoint_m, sh, width)
+        kp_w = shoulders.keypoint_m(measurement.track_id, keypoint_m, *lengths)
         if kp_w is None or not _plausible_reading(kp_w):
             return None, None
         cfg = self.config

@@ -15,12 +15,11 @@ errors). A least-squares fit of that in g^2,
 
 w_k the frame's interval in seconds (at most `MAX_WEIGHT_S` over a gap), the prior
 sigma_p = `edge_prior_m` (0 m: the sides as good as the centre) counting as T0 =
-`edge_learn_s` seconds of readings at a side.
-Only frames within the overshoot's start count (past it the overshoot is in r too), and
-only those the keypoint check vouches for, with the torso upright (as for the overshoot).
-The keypoint's own error near a side (a line partly outside the image) is attributed to the
-depth too: the variance then errs on the safe side. The evidence belongs
-to the camera: a new track keeps it; `reset` forgets it.
+`edge_learn_s` seconds of readings at a side. Only frames within the overshoot's start
+count (past it the overshoot is in r too), and only those the keypoint check vouches for,
+with the torso upright (as for the overshoot). The keypoint's own error near a side (a line
+partly outside the image) is attributed to the depth too: the variance then errs on the
+safe side. The evidence belongs to the camera: a new track keeps it; `reset` forgets it.
 """
 
 from __future__ import annotations
