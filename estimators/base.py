@@ -29,6 +29,7 @@ __all__ = [
     "EstimatorStats",
     "MeasurementGuard",
     "Readings",
+    "after_gate",
     "credible",
     "credible_smoothed",
     "dropped_estimate",
@@ -118,6 +119,9 @@ class EstimatorStats:
     keypoint_foreshortened: int = 0  # of those, for the torso's tilt (`max_width_ratio`)
     # tilted keypoints read from the shoulder width and kept (`keypoint_check.on_tilt`)
     keypoint_from_shoulders: int = 0
+    # of the shoulder readings held back by a trusted depth, those that took the depth's
+    # place after the gate rejected it (`keypoint_check.on_tilt: shoulders_standby`)
+    keypoint_standby_used: int = 0
     keypoint_derivative_rejected: int = 0  # keypoints dropped by `keypoint_derivative`
     depth_second_surface: int = 0  # frames whose depth came from `Measurement.depth_alt_m`
     gate_recoveries: int = 0  # lock-outs ended by the gate's recovery (`gate.recover`)
@@ -140,6 +144,21 @@ class Readings(NamedTuple):
     depth_m: float | None
     depth_sigma_m: float | None
     teaches: bool = True
+    # A tilted torso's shoulder reading held back because a trusted depth reading stands
+    # in (`keypoint_check.on_tilt: shoulders_standby`); `after_gate` puts it in place of
+    # the keypoint where the gate rejects that depth.
+    standby_keypoint_m: float | None = None
+    standby_keypoint_sigma_m: float | None = None
+
+
+def after_gate(r: Readings, depth_gated: bool, stats: EstimatorStats) -> Readings:
+    """`r` once the gate has judged its depth: where it rejected the depth and a shoulder
+    reading stands by, that reading as the frame's keypoint (counted in
+    `stats.keypoint_standby_used`); otherwise `r` itself."""
+    if not depth_gated or r.keypoint_m is not None or r.standby_keypoint_m is None:
+        return r
+    stats.keypoint_standby_used += 1
+    return r._replace(keypoint_m=r.standby_keypoint_m, keypoint_sigma_m=r.standby_keypoint_sigma_m)
 
 
 def calibrated_keypoint(
@@ -395,6 +414,7 @@ class MeasurementGuard:
             if lengths is not None:
                 self._shoulders.observe(measurement.track_id, *lengths)
         depth_trusted = True  # the keypoint check off: no history to judge by
+        standby: tuple[float | None, float | None] = (None, None)
         check_m, check_sigma = keypoint_m, kp_sigma
         if keypoint_scale is not None and keypoint_m is not None and kp_sigma is not None:
             check_m, check_sigma = calibrated_keypoint(keypoint_m, kp_sigma, *keypoint_scale)
@@ -408,11 +428,14 @@ class MeasurementGuard:
             elif (
                 from_shoulders
                 and depth_trusted
-                and cfg.keypoint_check.on_tilt == "shoulders_unless_depth"
+                and cfg.keypoint_check.on_tilt in ("shoulders_unless_depth", "shoulders_standby")
             ):
-                # The shoulders stand in only where no trusted depth reading does.
+                # The shoulders stand in only where no trusted depth reading does (and,
+                # standing by, where the gate rejects that reading: `after_gate`).
                 self.stats.keypoint_rejected += 1
                 self.stats.keypoint_foreshortened += 1
+                if cfg.keypoint_check.on_tilt == "shoulders_standby":
+                    standby = (keypoint_m, kp_sigma)
                 keypoint_m, kp_sigma = None, None
         self.stats.keypoint_from_shoulders += from_shoulders and keypoint_m is not None
         teaches = (
@@ -431,7 +454,7 @@ class MeasurementGuard:
             self._evidence(
                 measurement, depth_m, check_d_sigma, check_m, check_sigma, keypoint_scale
             )
-        return Readings(keypoint_m, kp_sigma, depth_m, d_sigma, teaches)
+        return Readings(keypoint_m, kp_sigma, depth_m, d_sigma, teaches, *standby)
 
     def _from_shoulders(
         self, measurement: Measurement, keypoint_m: float

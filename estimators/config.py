@@ -271,7 +271,11 @@ class KeypointCheckConfig:
     `shoulders_unless_depth`: the same, but only on a frame without a depth reading its
     history vouches for; one with such a depth drops the tilted keypoint, after the check
     has judged the shoulder reading against that depth (which sets the check's hysteresis,
-    as for any keypoint, where `drop` leaves it alone).
+    as for any keypoint, where `drop` leaves it alone). `shoulders_standby`: as
+    `shoulders_unless_depth`, but the shoulder reading it holds back (one the check kept)
+    stands by, and where the estimator's gate then rejects that depth it becomes the
+    frame's keypoint (`base.after_gate`, counted in `stats.keypoint_standby_used`): a frame
+    whose only depth is gated would otherwise have no reading at all.
     """
 
     enabled: bool = False
@@ -285,7 +289,7 @@ class KeypointCheckConfig:
     hold_s: float = bounded(2.0, ge=0, le=3600)
     release_k_sigma: float = bounded(1.5, gt=0, le=1e3)
     max_width_ratio: float = bounded(0.0, ge=0, le=100)
-    on_tilt: Literal["drop", "shoulders", "shoulders_unless_depth"] = "drop"
+    on_tilt: Literal["drop", "shoulders", "shoulders_unless_depth", "shoulders_standby"] = "drop"
     upright_width_ratio: float = bounded(0.9, gt=0, le=100)
     shoulder_frames: int = bounded(150, ge=1, le=100_000)
     shoulder_min_frames: int = bounded(10, ge=1, le=100_000)

@@ -72,6 +72,7 @@ from estimators.base import (
     EstimatorStats,
     MeasurementGuard,
     Readings,
+    after_gate,
     credible,
     dropped_estimate,
 )
@@ -371,6 +372,7 @@ class PaperEkf:
                     s, depth_used = corrected, True
             else:
                 depth_gated = True
+        r = after_gate(r, depth_gated, self.stats)
         if self._jump.frame(r, depth_gated, None, (s.p, s.Ppp)):
             self._restart(t_ns)
             return self._initialise(t_ns, r)
@@ -564,6 +566,7 @@ class PaperEkf:
                         (x, P), depth_used = corrected, True
                 else:
                     depth_gated = True
+            r = after_gate(r, depth_gated, self.stats)
             scale = None
             if layout.scaled:
                 scale = (x[layout.s], math.sqrt(P[layout.s][layout.s]))

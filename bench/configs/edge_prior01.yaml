@@ -7,7 +7,9 @@
 # of what the keypoint's sigma at 2.5 m can still move either way. Written before its sweep.
 #   PYTHONPATH=. python bench/dev_sweep.py --config bench/configs/edge_prior01.yaml --seeds 20
 extends: default
-# Now default.yaml's own setting (2026-12-23): this file reruns it.
+# default.yaml's own setting since 2026-12-23; with on_tilt pinned, the default as measured.
 estimator:
   depth_noise:
     edge_prior_m: 0.1
+  keypoint_check:
+    on_tilt: shoulders_unless_depth   # as measured: before default.yaml's shoulders_standby

@@ -13,3 +13,5 @@ estimator:
     overshoot_learn_floor: fixed
     overshoot_learn_floor_per_m: 0.1
     overshoot_learn_s: 0.25
+  keypoint_check:
+    on_tilt: shoulders_unless_depth   # as measured: before default.yaml's shoulders_standby

@@ -43,7 +43,14 @@ estimator:
     # `drop`: smoother RMSE postures 50.31 -> 44.16 cm (NEES 1.41 -> 1.30), 7-10 m 67.59 ->
     # 62.13, the unbiased families -0.2%, the closed loop within 1%. `shoulders` (on every
     # tilted frame) cost the slight undershoot family 4.6% and was not kept.
-    on_tilt: shoulders_unless_depth
+    # The shoulder reading held back stands by: where the gate then rejects that depth, it
+    # takes its place (a person lying at 5 m, a second surface 0.6 m nearer taken for 3
+    # frames, the depth gated for 13: the estimate coasted 1.2 m off with no reading).
+    # Development seeds 0-19 (bench/configs/shoulders_standby.yaml, the rule of
+    # docs/depth-bias.md) against `shoulders_unless_depth`: postures 44.16 -> 43.83 cm (NEES
+    # 1.30 -> 1.27), the unbiased families 11.56 / 12.09 -> 11.46 / 12.08, every other RMSE
+    # equal or lower, the closed loop unchanged.
+    on_tilt: shoulders_standby
   keypoint_derivative:             # Algorithm 1's S-H derivative filter (its effect: bench/results/sh-filter/)
     enabled: false
     max_rate_mps: 3.0

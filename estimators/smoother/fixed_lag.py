@@ -85,6 +85,7 @@ from estimators.base import (
     EstimatorStats,
     MeasurementGuard,
     Readings,
+    after_gate,
     credible,
     credible_smoothed,
     dropped_estimate,
@@ -482,6 +483,7 @@ class FixedLagSmoother:
             innovation_variance_m2 = float(h @ P_pred @ h) + r.depth_sigma_m * r.depth_sigma_m
             accept_depth = self._gate.accept(t_ns, r.depth_m, innovation_m, innovation_variance_m2)
             depth_gated = not accept_depth
+        r = after_gate(r, depth_gated, self.stats)
         scale = None
         if self._scaled:
             s = self._layout.s

@@ -8,9 +8,10 @@ import math
 
 import pytest
 
-from estimators.base import EstimatorStats, MeasurementGuard, Readings
+from estimators.base import EstimatorStats, MeasurementGuard, Readings, after_gate
 from estimators.config import (
     DepthNoiseConfig,
+    EkfConfig,
     EstimatorConfig,
     KeypointCheckConfig,
     KeypointNoiseConfig,
@@ -152,6 +153,60 @@ def test_unless_depth_the_shoulders_stand_in_only_without_a_trusted_depth() -> N
     r = g.readings(dataclasses.replace(lying, t_ns=5 * TENTH_S_NS, depth_m=3.0))
     assert r.keypoint_m == pytest.approx(6.0) and r.depth_m == 3.0
     assert (stats.keypoint_from_shoulders, stats.keypoint_foreshortened) == (2, 1)
+
+
+def test_standing_by_the_shoulders_take_a_gated_depths_place() -> None:
+    """`shoulders_standby`: a tilted frame whose depth the history vouches for drops the
+    keypoint as `shoulders_unless_depth` does, but keeps the shoulder reading by; once the
+    gate has rejected that depth, `after_gate` makes it the frame's keypoint (counted)."""
+    g, stats = guard(on_tilt="shoulders_standby")
+    for k in range(3):
+        g.readings(dataclasses.replace(body(k, 6.0, 100.0, 70.0), depth_m=6.0))
+    lying = dataclasses.replace(body(3, 6.0 * 100.0 / 34.0, 34.0, 70.0), depth_m=6.0)
+    r = g.readings(lying)
+    assert (r.keypoint_m, r.depth_m) == (None, 6.0)
+    assert r.standby_keypoint_m == pytest.approx(6.0)  # 17.647 * 0.7 * 34 / 70
+    assert r.standby_keypoint_sigma_m == pytest.approx(math.hypot(0.2, 0.6))
+    assert (stats.keypoint_from_shoulders, stats.keypoint_foreshortened) == (0, 1)
+    assert after_gate(r, False, stats) is r  # the gate took the depth: nothing stands in
+    gated = after_gate(r, True, stats)
+    assert gated.keypoint_m == pytest.approx(6.0) and gated.depth_m == 6.0
+    assert gated.keypoint_sigma_m == pytest.approx(math.hypot(0.2, 0.6))
+    assert stats.keypoint_standby_used == 1
+    # `shoulders_unless_depth` keeps nothing by.
+    g, stats = guard(on_tilt="shoulders_unless_depth")
+    for k in range(3):
+        g.readings(dataclasses.replace(body(k, 6.0, 100.0, 70.0), depth_m=6.0))
+    r = g.readings(lying)
+    assert r.standby_keypoint_m is None and after_gate(r, True, stats) is r
+    assert stats.keypoint_standby_used == 0
+
+
+@pytest.mark.parametrize("kind", ["ekf", "smoother"])
+@pytest.mark.parametrize("on_tilt", ["shoulders_unless_depth", "shoulders_standby"])
+def test_a_gated_depth_on_a_tilted_frame_leaves_the_shoulders(kind: str, on_tilt: str) -> None:
+    """Upright at 6 m with depth 6 m for 0.5 s, then lying with a depth of 5.2 m: the
+    history (readings 0.1-0.3 s old allow 6 m/s) vouches for it, the gate (0.8 m off: beyond 3
+    innovation sigmas) rejects it. Unless standing by, the frame has no reading.
+    The EKF as default.yaml runs it (`keypoint_measurement`: the keypoint after the gate)."""
+    config = EstimatorConfig(
+        kind=kind,  # type: ignore[arg-type]
+        ekf=EkfConfig(variant="keypoint_measurement"),
+        depth_noise=DepthNoiseConfig(kind="paper"),
+        keypoint_noise=KeypointNoiseConfig(kind="constant", sigma_m=SIGMA_KP),
+        keypoint_check=check(on_tilt=on_tilt),
+    )
+    estimator = create(config)
+    step_ns = 50_000_000
+    for k in range(10):
+        m = dataclasses.replace(body(k, 6.0, 100.0, 70.0), t_ns=k * step_ns, depth_m=6.0)
+        assert estimator.update(m).depth_used
+    lying = body(10, 6.0 * 100.0 / 34.0, 34.0, 70.0)
+    estimate = estimator.update(dataclasses.replace(lying, t_ns=10 * step_ns, depth_m=5.2))
+    standby = on_tilt == "shoulders_standby"
+    assert estimate.depth_gated and not estimate.depth_used
+    assert estimate.keypoint_used is standby
+    assert estimator.stats.keypoint_standby_used == int(standby)
 
 
 @pytest.mark.parametrize("kind", ["ekf", "smoother"])
