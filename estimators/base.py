@@ -182,6 +182,12 @@ def _tilted(measurement: Measurement, max_width_ratio: float) -> bool:
     )
 
 
+def _scale_taught(keypoint_scale: tuple[float, float] | None, max_sigma: float) -> bool:
+    """Whether the person's scale (s, sigma_s) is known to a sigma of at most `max_sigma`
+    (`keypoint_check.shoulders_taught_sigma`; 0: never); False without an estimated scale."""
+    return max_sigma > 0 and keypoint_scale is not None and keypoint_scale[1] <= max_sigma
+
+
 def _torso_lengths_px(measurement: Measurement) -> tuple[float, float] | None:
     """(S-H length, shoulder width) in pixels when both are usable numbers, else None."""
     sh, width = measurement.sh_px, measurement.shoulder_width_px
@@ -429,6 +435,7 @@ class MeasurementGuard:
                 from_shoulders
                 and depth_trusted
                 and cfg.keypoint_check.on_tilt in ("shoulders_unless_depth", "shoulders_standby")
+                and not _scale_taught(keypoint_scale, cfg.keypoint_check.shoulders_taught_sigma)
             ):
                 # The shoulders stand in only where no trusted depth reading does (and,
                 # standing by, where the gate rejects that reading: `after_gate`).

@@ -276,6 +276,13 @@ class KeypointCheckConfig:
     stands by, and where the estimator's gate then rejects that depth it becomes the
     frame's keypoint (`base.after_gate`, counted in `stats.keypoint_standby_used`): a frame
     whose only depth is gated would otherwise have no reading at all.
+
+    `shoulders_taught_sigma` (0: off): with the person's scale estimated (`scale.enabled`)
+    to a sigma at most this, a shoulder reading is kept even where a trusted depth stands
+    in (as `shoulders` would), under either `shoulders_unless_depth` or
+    `shoulders_standby`: the reading is calibrated by that scale, so a taught one makes
+    it as good as an upright keypoint; an untaught one is what cost `shoulders` the slight
+    undershoot family (docs/depth-bias.md).
     """
 
     enabled: bool = False
@@ -294,6 +301,7 @@ class KeypointCheckConfig:
     shoulder_frames: int = bounded(150, ge=1, le=100_000)
     shoulder_min_frames: int = bounded(10, ge=1, le=100_000)
     shoulder_relative_sigma: float = bounded(0.07, ge=0, le=10)
+    shoulders_taught_sigma: float = bounded(0.0, ge=0, le=10)
 
     def __post_init__(self) -> None:
         _require_positive(self, "keypoint_check", ("k_sigma", "history_s"))

@@ -13,3 +13,4 @@ estimator:
     edge_prior_m: 0.1
   keypoint_check:
     on_tilt: shoulders_unless_depth   # as measured: before default.yaml's shoulders_standby
+    shoulders_taught_sigma: 0.0       # as measured: before default.yaml's 0.05

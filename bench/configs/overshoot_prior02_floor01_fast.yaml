@@ -15,3 +15,4 @@ estimator:
     overshoot_learn_s: 0.25
   keypoint_check:
     on_tilt: shoulders_unless_depth   # as measured: before default.yaml's shoulders_standby
+    shoulders_taught_sigma: 0.0       # as measured: before default.yaml's 0.05

@@ -10,7 +10,8 @@
 # gated has no reading at all. Written before its sweep.
 #   PYTHONPATH=. python bench/dev_sweep.py --config bench/configs/shoulders_standby.yaml --seeds 20
 extends: default
-# default.yaml's on_tilt since 2026-12-23: this file reruns it.
+# default.yaml's on_tilt since 2026-12-23; with shoulders_taught_sigma 0, the default as measured.
 estimator:
   keypoint_check:
     on_tilt: shoulders_standby
+    shoulders_taught_sigma: 0.0   # as measured: before default.yaml's 0.05

@@ -11,3 +11,4 @@ estimator:
     edge_prior_m: 0.0   # as measured: before default.yaml's 0.1 (2026-12-23)
   keypoint_check:
     on_tilt: shoulders_unless_depth
+    shoulders_taught_sigma: 0.0   # as measured: before default.yaml's 0.05

@@ -51,6 +51,13 @@ estimator:
     # 1.30 -> 1.27), the unbiased families 11.56 / 12.09 -> 11.46 / 12.08, every other RMSE
     # equal or lower, the closed loop unchanged.
     on_tilt: shoulders_standby
+    # And once the person's scale is known to sigma 0.05 (half its prior), the shoulder
+    # reading stands beside a trusted depth too: what made it worse than that depth was a
+    # scale never taught. Development seeds 0-19 (bench/configs/shoulders_taught.yaml, the
+    # rule of docs/depth-bias.md) against 0 (off): discrete 12.37 -> 12.21 cm, every other
+    # RMSE within 0.1 cm or lower (postures unchanged: its far lying people are never
+    # taught), the unbiased families -0.1% / +0.2%, the running loop's minimum -2.0%.
+    shoulders_taught_sigma: 0.05
   keypoint_derivative:             # Algorithm 1's S-H derivative filter (its effect: bench/results/sh-filter/)
     enabled: false
     max_rate_mps: 3.0

@@ -182,6 +182,36 @@ def test_standing_by_the_shoulders_take_a_gated_depths_place() -> None:
     assert stats.keypoint_standby_used == 0
 
 
+@pytest.mark.parametrize("on_tilt", ["shoulders_unless_depth", "shoulders_standby"])
+def test_with_a_taught_scale_the_shoulders_stand_beside_a_trusted_depth(on_tilt: str) -> None:
+    """`shoulders_taught_sigma` 0.05: a scale known to sigma 0.05 or better keeps the
+    shoulder reading next to a trusted depth; a wider one (0.051), no estimated scale, or
+    the option off (0) drops it for that depth, as before."""
+    config = EstimatorConfig(
+        depth_noise=DepthNoiseConfig(kind="paper"),
+        keypoint_noise=KeypointNoiseConfig(kind="constant", sigma_m=SIGMA_KP),
+        keypoint_check=check(on_tilt=on_tilt, shoulders_taught_sigma=0.05),
+    )
+    lying = dataclasses.replace(body(3, 6.0 * 100.0 / 34.0, 34.0, 70.0), depth_m=6.0)
+    for scale, kept in (((1.0, 0.05), True), ((1.0, 0.051), False), (None, False)):
+        stats = EstimatorStats()
+        g = MeasurementGuard(config, stats)
+        for k in range(3):
+            g.readings(dataclasses.replace(body(k, 6.0, 100.0, 70.0), depth_m=6.0), scale)
+        r = g.readings(lying, scale)
+        assert r.depth_m == 6.0
+        if kept:
+            assert r.keypoint_m == pytest.approx(6.0) and not r.teaches
+            assert (stats.keypoint_from_shoulders, stats.keypoint_foreshortened) == (1, 0)
+        else:
+            assert r.keypoint_m is None
+            assert (stats.keypoint_from_shoulders, stats.keypoint_foreshortened) == (0, 1)
+    g, stats = guard(on_tilt=on_tilt)  # shoulders_taught_sigma 0: off
+    for k in range(3):
+        g.readings(dataclasses.replace(body(k, 6.0, 100.0, 70.0), depth_m=6.0), (1.0, 0.01))
+    assert g.readings(lying, (1.0, 0.01)).keypoint_m is None
+
+
 @pytest.mark.parametrize("kind", ["ekf", "smoother"])
 @pytest.mark.parametrize("on_tilt", ["shoulders_unless_depth", "shoulders_standby"])
 def test_a_gated_depth_on_a_tilted_frame_leaves_the_shoulders(kind: str, on_tilt: str) -> None:

@@ -1,0 +1,11 @@
+# default.yaml (2026-12-23) with a constant-velocity smoother (smoother.velocity_tau_s 0: no
+# reversion of the rate to 0): a diagnostic of the closed loop, not a candidate (the
+# reversion was kept for the coasts through gaps at range, docs/paper-mapping.md). It shows
+# how much of the smoother's follow gap to the EKF the reversion makes: the controller's
+# derivative term reads the estimate's rate, which the reversion shrinks while the person
+# and the drone move apart or together.
+#   PYTHONPATH=. python bench/follow.py --first-seed 4 --config bench/configs/velocity_tau0.yaml --output /tmp/tau0
+extends: default
+estimator:
+  smoother:
+    velocity_tau_s: 0.0
