@@ -61,6 +61,10 @@ class ControlConfig:
         change between commands.
     min_distance_m: no approach (vx > 0) is commanded while d_est < min_distance_m or
         d_est - guard_sigma_k * sigma < min_distance_m.
+    guard_lookahead_s: the guard judges the distance this far ahead at the estimate's
+        closing rate, d_est + min(rate, 0) * guard_lookahead_s, seconds (0: now): the
+        drone keeps closing for about its velocity time constant after the guard trips,
+        so a guard on the present distance stops it inside min_distance_m.
     max_estimate_age_s: an estimate is stale when its last reading is older than this.
     max_sigma_m: an estimate is uncertain when its standard deviation exceeds this.
     hold_timeout_s: stale/uncertain for longer than this: `lost_action` instead of hold.
@@ -81,6 +85,7 @@ class ControlConfig:
     max_accel_mps2: float = bounded(4.0, gt=0, le=100)
     min_distance_m: float = bounded(3.0, ge=0, le=100)
     guard_sigma_k: float = bounded(2.0, ge=0, le=10)
+    guard_lookahead_s: float = bounded(0.0, ge=0, le=10)
     max_estimate_age_s: float = bounded(0.5, gt=0, le=60)
     max_sigma_m: float = bounded(1.0, gt=0, le=1e3)
     hold_timeout_s: float = bounded(1.5, ge=0, le=60)
@@ -115,6 +120,7 @@ class ControlConfig:
                 "integral_band_m",
                 "min_distance_m",
                 "guard_sigma_k",
+                "guard_lookahead_s",
                 "hold_timeout_s",
                 "back_off_speed_mps",
                 "climb_speed_mps",

@@ -11,8 +11,9 @@ in; one `VelocityCommand` out. The rules, in order of precedence:
    frame loop calls `coasting` or `lost`) or uncertain
    (sigma > `max_sigma_m`): hold (vx -> 0); after `hold_timeout_s`, the configured
    `lost_action` (back off / climb) for at most `lost_action_max_s`, then hold again.
-2. Minimum-distance guard: while d_est < min_distance_m or d_est - k sigma < min_distance_m,
-   vx is clipped to <= 0 (it may back off, it never approaches).
+2. Minimum-distance guard: while d_g < min_distance_m or d_g - k sigma < min_distance_m,
+   vx is clipped to <= 0 (it may back off, it never approaches); d_g is d_est, or with
+   `guard_lookahead_s` the distance that far ahead at the estimate's closing rate.
 3. Otherwise PID on e = d_est - set point, with speed and acceleration limits.
 
 No approach is ever commanded in 1 or 2: the acceleration limit may slow a change of
@@ -146,9 +147,13 @@ class FollowController:
 
         # Guard on the estimate and on its k-sigma lower bound: an uncertain near estimate
         # must not let the drone close in on a person who may already be closer.
+        rate = estimate.rate_mps if math.isfinite(estimate.rate_mps) else 0.0
+        # The distance the drone will have closed to before it can stop (an opening rate
+        # never relaxes the guard).
+        guard_m = distance_m + min(rate, 0.0) * cfg.guard_lookahead_s
         guard = (
-            distance_m < cfg.min_distance_m
-            or distance_m - cfg.guard_sigma_k * sigma_m < cfg.min_distance_m
+            guard_m < cfg.min_distance_m
+            or guard_m - cfg.guard_sigma_k * sigma_m < cfg.min_distance_m
         )
         error_m = distance_m - cfg.setpoint_m
         integrate = abs(error_m) <= cfg.integral_band_m
@@ -159,7 +164,6 @@ class FollowController:
         )
         p_term = cfg.kp_per_s * error_m
         i_term = cfg.ki_per_s2 * integral_candidate
-        rate = estimate.rate_mps if math.isfinite(estimate.rate_mps) else 0.0
         d_term = cfg.kd * rate
         # The drone's forward speed is minus its velocity away from the person.
         ff_term = (
