@@ -151,13 +151,13 @@ class Readings(NamedTuple):
     standby_keypoint_sigma_m: float | None = None
 
 
-def after_gate(r: Readings, depth_gated: bool, stats: EstimatorStats) -> Readings:
+def after_gate(r: Readings, depth_gated: bool) -> Readings:
     """`r` once the gate has judged its depth: where it rejected the depth and a shoulder
-    reading stands by, that reading as the frame's keypoint (counted in
-    `stats.keypoint_standby_used`); otherwise `r` itself."""
+    reading stands by, that reading as the frame's keypoint; otherwise `r` itself. The
+    estimator counts it in `stats.keypoint_standby_used` where it applies it, and starts a
+    jump restart from `r` (the standby never stands beside the depth it was held for)."""
     if not depth_gated or r.keypoint_m is not None or r.standby_keypoint_m is None:
         return r
-    stats.keypoint_standby_used += 1
     return r._replace(keypoint_m=r.standby_keypoint_m, keypoint_sigma_m=r.standby_keypoint_sigma_m)
 
 

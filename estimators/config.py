@@ -530,6 +530,13 @@ class EstimatorConfig:
                 "depth_noise.overshoot_learn_s needs depth_bias off (with it the state "
                 "estimates the overshoot)"
             )
+        taught = self.keypoint_check.shoulders_taught_sigma
+        if self.scale.enabled and taught >= self.scale.initial_sigma:
+            raise ValueError(
+                f"keypoint_check.shoulders_taught_sigma ({taught}) must be below "
+                f"scale.initial_sigma ({self.scale.initial_sigma}): the scale's prior alone "
+                "would count as taught"
+            )
         if self.depth_bias.enabled and not self.depth_noise.overshoot_sigma_per_m > 0:
             raise ValueError(
                 "depth_bias.enabled needs depth_noise.overshoot_sigma_per_m > 0 (the bias's "

@@ -372,11 +372,12 @@ class PaperEkf:
                     s, depth_used = corrected, True
             else:
                 depth_gated = True
-        r = after_gate(r, depth_gated, self.stats)
-        if self._jump.frame(r, depth_gated, None, (s.p, s.Ppp)):
+        gated = after_gate(r, depth_gated)
+        if self._jump.frame(gated, depth_gated, None, (s.p, s.Ppp)):
             self._restart(t_ns)
             return self._initialise(t_ns, r)
         self.stats.depth_gated += depth_gated
+        standby, r = gated is not r, gated
 
         # Algorithm 2's "use only keypoint-based S-H" for a flagged reading (selectable);
         # keypoint_measurement applies the keypoint below in any case.
@@ -400,6 +401,7 @@ class PaperEkf:
 
         self.stats.depth_used += depth_used
         self.stats.keypoint_used += keypoint_used
+        self.stats.keypoint_standby_used += standby and keypoint_used
         self._state = s
         return _estimate(t_ns, s, None, depth_used, keypoint_used, depth_gated)
 
@@ -495,7 +497,7 @@ class PaperEkf:
         layout = self._layout
         prior_s = (scale_cfg.initial, scale_cfg.initial_sigma * scale_cfg.initial_sigma)
         P0_pp, P0_vv = cfg.initial_variance_m2, cfg.initial_rate_variance_m2ps2
-        depth_used = keypoint_used = depth_gated = teach = False
+        depth_used = keypoint_used = depth_gated = teach = standby = False
         # The depth bias's prior (0 without it).
         var_b = self.config.depth_noise.overshoot_sigma_per_m**2 if layout.biased else 0.0
         if self._joint is None:
@@ -566,14 +568,15 @@ class PaperEkf:
                         (x, P), depth_used = corrected, True
                 else:
                     depth_gated = True
-            r = after_gate(r, depth_gated, self.stats)
+            gated = after_gate(r, depth_gated)
             scale = None
             if layout.scaled:
                 scale = (x[layout.s], math.sqrt(P[layout.s][layout.s]))
-            if self._jump.frame(r, depth_gated, scale, (x[0], P[0][0])):
+            if self._jump.frame(gated, depth_gated, scale, (x[0], P[0][0])):
                 self._restart(t_ns)
                 return self._update_joint(t_ns, None, r, travel_m)
             self.stats.depth_gated += depth_gated
+            standby, r = gated is not r, gated
         if r.keypoint_m is not None and r.keypoint_sigma_m is not None:
             # h(x) = p / s linearised at the current x (after the depth correction).
             h, predicted_kp = layout.keypoint_row(x)
@@ -590,6 +593,7 @@ class PaperEkf:
                 (x, P), keypoint_used = corrected, True
         self.stats.depth_used += depth_used
         self.stats.keypoint_used += keypoint_used
+        self.stats.keypoint_standby_used += standby and keypoint_used
         self._joint = x, P
         return _estimate(t_ns, x, P, depth_used, keypoint_used, depth_gated)
 

@@ -483,19 +483,20 @@ class FixedLagSmoother:
             innovation_variance_m2 = float(h @ P_pred @ h) + r.depth_sigma_m * r.depth_sigma_m
             accept_depth = self._gate.accept(t_ns, r.depth_m, innovation_m, innovation_variance_m2)
             depth_gated = not accept_depth
-        r = after_gate(r, depth_gated, self.stats)
+        gated = after_gate(r, depth_gated)
         scale = None
         if self._scaled:
             s = self._layout.s
             scale = (float(x_pred[s]), math.sqrt(max(float(P_pred[s, s]), 0.0)))
         predicted = (float(x_pred[0]), float(P_pred[0, 0]))
-        if self._jump.frame(r, depth_gated, scale, predicted):
+        if self._jump.frame(gated, depth_gated, scale, predicted):
             # Both sensors left the estimate together: a new track from this frame's
             # readings, and (`scale.reset: new_track`) the scale's prior, as for a new target.
             self.stats.jump_restarts += 1
             self._reset_scale = self._scaled and self.config.scale.reset == "new_track"
             return self._start(t_ns, t_s, r, dt_s)
         self.stats.depth_gated += depth_gated
+        standby, r = gated is not r, gated
 
         self._keypoint_invalid = False
         # The consider analysis follows the frame's readings before the solve (so that the
@@ -527,6 +528,7 @@ class FixedLagSmoother:
             self._last_reading_t_ns = t_ns
         self.stats.depth_used += depth_used
         self.stats.keypoint_used += keypoint_used
+        self.stats.keypoint_standby_used += standby and keypoint_used
         return self._estimate(t_ns, depth_used, keypoint_used, depth_gated, smoothed)
 
     def _try_frame(

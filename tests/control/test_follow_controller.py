@@ -153,23 +153,27 @@ def test_minimum_distance_guard_blocks_approach_and_allows_back_off() -> None:
 
 def test_guard_lookahead_judges_the_distance_ahead_at_the_closing_rate() -> None:
     """guard_lookahead_s 0.5: at 4 m closing at 2.5 m/s the guard sees 4 - 1.25 = 2.75 m
-    (< 3 m) and blocks the approach; at 4 m opening at 1 m/s it sees 4 m (an opening rate
-    never relaxes it); with no lookahead, 4 m closing passes."""
+    (< 3 m) and blocks the approach; at 4 m opening at 1 m/s it sees 4 m; with no
+    lookahead, 4 m closing passes. An opening rate never relaxes the guard: at 3.05 m
+    opening at 1 m/s it sees 3.05 - 2 sigma = 2.95 m (3.55 - 0.1 would pass)."""
     sigma2 = 0.05**2  # 2 sigma = 0.1 m
-    for lookahead, rate, reason in (
-        (0.5, -2.5, "min_distance_guard"),
-        (0.5, 1.0, "tracking"),
-        (0.0, -2.5, "tracking"),
+    for lookahead, d, setpoint, rate, reason in (
+        (0.5, 4.0, 3.5, -2.5, "min_distance_guard"),
+        (0.5, 4.0, 3.5, 1.0, "tracking"),
+        (0.0, 4.0, 3.5, -2.5, "tracking"),
+        (0.5, 3.05, 3.01, 1.0, "min_distance_guard"),
     ):
         cfg = ControlConfig(
-            max_accel_mps2=100.0, setpoint_m=3.5, kd=0.0, ki_per_s2=0.0, guard_lookahead_s=lookahead
-        )
+            max_accel_mps2=100.0, setpoint_m=setpoint, kd=0.0, ki_per_s2=0.0,
+            guard_lookahead_s=lookahead,
+        )  # fmt: skip
         ctl = FollowController(cfg, K)
-        ctl.step(0, Estimate(0, 4.0, rate, sigma2, depth_used=True))
-        c = ctl.step(100 * MS, Estimate(100 * MS, 4.0, rate, sigma2, depth_used=True))
-        # The PID approaches: kp (4 - 3.5) = 0.5 m/s, unless the guard clips it to 0.
-        assert c.reason == reason and c.p_term_mps == pytest.approx(0.5)
-        assert c.vx_mps == (0.0 if reason == "min_distance_guard" else pytest.approx(0.5))
+        ctl.step(0, Estimate(0, d, rate, sigma2, depth_used=True))
+        c = ctl.step(100 * MS, Estimate(100 * MS, d, rate, sigma2, depth_used=True))
+        # The PID approaches at kp (d - set point) unless the guard clips it to 0.
+        approach = d - setpoint
+        assert c.reason == reason and c.p_term_mps == pytest.approx(approach)
+        assert c.vx_mps == (0.0 if reason == "min_distance_guard" else pytest.approx(approach))
 
 
 def test_stale_estimate_holds_then_backs_off_then_holds() -> None:

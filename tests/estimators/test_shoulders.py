@@ -13,8 +13,10 @@ from estimators.config import (
     DepthNoiseConfig,
     EkfConfig,
     EstimatorConfig,
+    GateConfig,
     KeypointCheckConfig,
     KeypointNoiseConfig,
+    ScaleConfig,
 )
 from estimators.records import Measurement
 from estimators.registry import create
@@ -168,18 +170,17 @@ def test_standing_by_the_shoulders_take_a_gated_depths_place() -> None:
     assert r.standby_keypoint_m == pytest.approx(6.0)  # 17.647 * 0.7 * 34 / 70
     assert r.standby_keypoint_sigma_m == pytest.approx(math.hypot(0.2, 0.6))
     assert (stats.keypoint_from_shoulders, stats.keypoint_foreshortened) == (0, 1)
-    assert after_gate(r, False, stats) is r  # the gate took the depth: nothing stands in
-    gated = after_gate(r, True, stats)
+    assert after_gate(r, False) is r  # the gate took the depth: nothing stands in
+    gated = after_gate(r, True)
     assert gated.keypoint_m == pytest.approx(6.0) and gated.depth_m == 6.0
     assert gated.keypoint_sigma_m == pytest.approx(math.hypot(0.2, 0.6))
-    assert stats.keypoint_standby_used == 1
+    assert not gated.teaches
     # `shoulders_unless_depth` keeps nothing by.
     g, stats = guard(on_tilt="shoulders_unless_depth")
     for k in range(3):
         g.readings(dataclasses.replace(body(k, 6.0, 100.0, 70.0), depth_m=6.0))
     r = g.readings(lying)
-    assert r.standby_keypoint_m is None and after_gate(r, True, stats) is r
-    assert stats.keypoint_standby_used == 0
+    assert r.standby_keypoint_m is None and after_gate(r, True) is r
 
 
 @pytest.mark.parametrize("on_tilt", ["shoulders_unless_depth", "shoulders_standby"])
@@ -240,6 +241,33 @@ def test_a_gated_depth_on_a_tilted_frame_leaves_the_shoulders(kind: str, on_tilt
 
 
 @pytest.mark.parametrize("kind", ["ekf", "smoother"])
+def test_a_jump_restart_starts_from_the_depth_not_beside_its_standby(kind: str) -> None:
+    """The standby shoulder reading (5.0 m) agrees with the gated depth (5.0 m) and not with
+    the prediction (6 m): with `restart_after` 1 the jump watch restarts the track, from the
+    depth alone, as for any frame whose keypoint was dropped for that depth."""
+    config = EstimatorConfig(
+        kind=kind,  # type: ignore[arg-type]
+        ekf=EkfConfig(variant="keypoint_measurement"),
+        gate=GateConfig(chi2_threshold=1.0, restart_after=1),
+        depth_noise=DepthNoiseConfig(kind="paper"),
+        keypoint_noise=KeypointNoiseConfig(kind="constant", sigma_m=SIGMA_KP),
+        keypoint_check=check(on_tilt="shoulders_standby"),
+    )
+    estimator = create(config)
+    step_ns = 50_000_000
+    for k in range(10):
+        m = dataclasses.replace(body(k, 6.0, 100.0, 70.0), t_ns=k * step_ns, depth_m=6.0)
+        estimator.update(m)
+    # 14.706 * 0.7 * 34 / 70 = 5.0 m from the shoulders.
+    lying = body(10, 5.0 * 70.0 / (0.7 * 34.0), 34.0, 70.0)
+    estimate = estimator.update(dataclasses.replace(lying, t_ns=10 * step_ns, depth_m=5.0))
+    assert estimator.stats.jump_restarts == 1
+    assert estimate.depth_used and not estimate.keypoint_used
+    assert estimate.distance_m == pytest.approx(5.0)
+    assert estimator.stats.keypoint_standby_used == 0
+
+
+@pytest.mark.parametrize("kind", ["ekf", "smoother"])
 def test_a_new_person_is_not_read_with_the_last_ones_ratio(kind: str) -> None:
     """A lost track (`forget_track`) keeps the ratio for the same track id (the person
     back); another track id, tilted from its first frame, gets no shoulder reading until
@@ -262,6 +290,19 @@ def test_a_new_person_is_not_read_with_the_last_ones_ratio(kind: str) -> None:
     assert estimator.stats.keypoint_foreshortened == 1
     estimator.reset()
     assert not estimator.update(dataclasses.replace(lying, t_ns=5 * step_ns)).keypoint_used
+
+
+def test_a_taught_sigma_the_prior_already_meets_is_refused() -> None:
+    with pytest.raises(
+        ValueError,
+        match=r"keypoint_check.shoulders_taught_sigma \(0.1\) must be below scale.initial_sigma "
+        r"\(0.1\): the scale's prior alone would count as taught",
+    ):
+        EstimatorConfig(
+            keypoint_check=check(shoulders_taught_sigma=0.1),
+            scale=ScaleConfig(enabled=True, initial_sigma=0.1),
+        )
+    EstimatorConfig(keypoint_check=check(shoulders_taught_sigma=0.1))  # no scale: allowed
 
 
 def test_no_ratio_could_be_learnt_is_refused() -> None:
