@@ -320,6 +320,9 @@ class MeasurementGuard:
         # The lasting extra sigma this frame's depth was given near a side of the image
         # (`depth_noise.edge_band_fraction`): the consider analysis carries it as wavy.
         self.edge_sigma_m = 0.0
+        # The least overshoot sigma per metre the consider analysis carries for this frame's
+        # depth (`depth_noise.overshoot_untaught_sigma_per_m` while the scale is untaught).
+        self.untaught_overshoot_sigma_per_m = 0.0
 
     def admit(self, t_ns: int) -> float | None:
         if isinstance(t_ns, bool) or not isinstance(t_ns, int):
@@ -357,6 +360,12 @@ class MeasurementGuard:
         cfg = self.config
         measurement = self.plausible(measurement)
         per_m = self.overshoot_sigma_per_m = self.overshoot.sigma_per_m
+        noise = cfg.depth_noise
+        self.untaught_overshoot_sigma_per_m = (
+            noise.overshoot_untaught_sigma_per_m
+            if not _scale_taught(keypoint_scale, noise.overshoot_taught_scale_sigma)
+            else 0.0
+        )
         edge_sigma = self.edge_sigma_m = self.edge.sigma_m(measurement.edge_fraction)
         keypoint_m = measurement.keypoint_m
         kp_sigma: float | None = None

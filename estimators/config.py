@@ -126,6 +126,16 @@ class DepthNoiseConfig:
         other error (v0: the other errors' variance, the person's scale's included),
         the prior then counting as `overshoot_learn_s` seconds of such frames: a keypoint
         whose scale is not well taught can hide or mimic an overshoot.
+    overshoot_untaught_sigma_per_m (0: off): with `consider.enabled`, the overshoot's sigma
+        per metre past the start (at least; a larger learnt one stands) that the reported
+        variance carries for a depth reading applied while nothing can show the overshoot:
+        the person's scale not estimated, or its sigma above `overshoot_taught_scale_sigma`
+        (an uncalibrated keypoint cannot tell an overshoot from a tall person). The
+        estimate, the readings' sigmas, the gates and the learnt fit are unchanged; a
+        no-op where the overshoot is not considered (`consider` off, `depth_bias` on,
+        `overshoot_sigma_per_m` 0).
+    overshoot_taught_scale_sigma (0.05): the scale's sigma at or below which it counts as
+        taught for `overshoot_untaught_sigma_per_m`.
     """
 
     kind: Literal["paper", "d435i"] = "paper"
@@ -147,6 +157,8 @@ class DepthNoiseConfig:
     edge_learn_s: float = bounded(1.0, gt=0, le=3600)
     edge_prior_m: float = bounded(0.0, ge=0, le=10)
     overshoot_learn_weights: Literal["interval", "information"] = "interval"
+    overshoot_untaught_sigma_per_m: float = bounded(0.0, ge=0, le=10)
+    overshoot_taught_scale_sigma: float = bounded(0.05, gt=0, le=10)
 
     def __post_init__(self) -> None:
         tau = self.correlation_s
@@ -534,6 +546,17 @@ class EstimatorConfig:
         if self.scale.enabled and taught >= self.scale.initial_sigma:
             raise ValueError(
                 f"keypoint_check.shoulders_taught_sigma ({taught}) must be below "
+                f"scale.initial_sigma ({self.scale.initial_sigma}): the scale's prior alone "
+                "would count as taught"
+            )
+        taught_sigma = self.depth_noise.overshoot_taught_scale_sigma
+        if (
+            self.scale.enabled
+            and self.depth_noise.overshoot_untaught_sigma_per_m > 0
+            and taught_sigma >= self.scale.initial_sigma
+        ):
+            raise ValueError(
+                f"depth_noise.overshoot_taught_scale_sigma ({taught_sigma}) must be below "
                 f"scale.initial_sigma ({self.scale.initial_sigma}): the scale's prior alone "
                 "would count as taught"
             )

@@ -132,6 +132,10 @@ class ConsiderCovariance:
         # (`depth_noise.edge_band_fraction`), set by the estimator from its guard: the wavy
         # error's sensitivity grows by it in quadrature.
         self.edge_sigma_m = 0.0
+        # This frame's least sigma of b per metre for a depth reading, m/m: nothing can show
+        # the overshoot yet (`depth_noise.overshoot_untaught_sigma_per_m`), set by the
+        # estimator from its guard; a reading's b column is scaled to at least it.
+        self.untaught_sigma_per_m = 0.0
 
     @property
     def active(self) -> bool:
@@ -418,7 +422,9 @@ class ConsiderCovariance:
         """m of a depth reading `depth_m` of sigma `sigma_m` at distance `p_m` (c = [delta,
         b, u]): (p - start)+ on b; on u the wavy error's sigma at `depth_m`
         (`estimators.noise.wavy_sigma_m`, with this frame's `edge_sigma_m` in quadrature,
-        at most `sigma_m`; `depth_m` None: at `p_m`), where u is considered."""
+        at most `sigma_m`; `depth_m` None: at `p_m`), where u is considered. The b column
+        is scaled to the band's learnt sigma (`band_sigma`) and to at least this frame's
+        `untaught_sigma_per_m`, over sigma_b."""
         start = config.depth_noise.overshoot_start_m
         wavy = 0.0
         if self._var_c[WAVY] > 0.0:
@@ -430,8 +436,9 @@ class ConsiderCovariance:
                 wavy = min(wavy, sigma_m)
         past = max(p_m - start, 0.0)
         sigma_b = self.sigmas[OVERSHOOT]
-        if self.band_sigma is not None and past > 0.0 and sigma_b > 0.0:
-            past *= self.band_sigma(past) / sigma_b
+        if past > 0.0 and sigma_b > 0.0:
+            known = sigma_b if self.band_sigma is None else self.band_sigma(past)
+            past *= max(known, self.untaught_sigma_per_m) / sigma_b
         return [0.0, past, wavy]
 
     def keypoint_sensitivity(self, keypoint_m: float) -> FloatVector:

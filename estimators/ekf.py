@@ -274,6 +274,7 @@ class PaperEkf:
             )
         readings = self._guard.readings(measurement, keypoint_scale)
         self._consider.edge_sigma_m = self._guard.edge_sigma_m
+        self._consider.untaught_sigma_per_m = self._guard.untaught_overshoot_sigma_per_m
         self._consider.set_overshoot_sigma(self._guard.overshoot_sigma_per_m)
         travel_m = 0.0 if self._ego is None else self._ego.displacement_m(measurement, dt_s)
         if readings.depth_m is not None or readings.keypoint_m is not None:

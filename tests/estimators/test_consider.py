@@ -135,11 +135,17 @@ def test_the_recursion_is_the_augmented_linear_system(dim: int, wavy: bool) -> N
 
 
 def _config(
-    kind: str, *, enabled: bool, scale: bool = False, wavy_s: float = 0.0
+    kind: str,
+    *,
+    enabled: bool,
+    scale: bool = False,
+    wavy_s: float = 0.0,
+    untaught: float = 0.0,
 ) -> EstimatorConfig:
     """No gate, no keypoint check, no robust loss: the estimators are the linear filters
     the analysis assumes; the overshoot's prior 0.1 per metre past 4 m; `wavy_s`: the
-    correlation time of the depth's wavy error (0: white), on the D435i's stereo RMS error."""
+    correlation time of the depth's wavy error (0: white), on the D435i's stereo RMS error;
+    `untaught`: `overshoot_untaught_sigma_per_m`."""
     return EstimatorConfig(
         kind=kind,
         gate=GateConfig(kind="none"),
@@ -148,6 +154,7 @@ def _config(
             overshoot_start_m=4.0,
             overshoot_sigma_per_m=0.1,
             correlation_s=wavy_s,
+            overshoot_untaught_sigma_per_m=untaught,
         ),
         keypoint_check=KeypointCheckConfig(enabled=False),
         consider=ConsiderConfig(enabled=enabled),
@@ -465,3 +472,85 @@ def test_past_the_teaching_the_smoothers_keypoint_carries_the_scales_error() -> 
     assert 0.7 <= nees <= 1.25
     assert 0.7 <= nees_smoothed <= 1.25
     assert nees_white > 1.5 and nees_white_smoothed > 1.5
+
+
+def test_an_untaught_scales_depth_carries_the_wide_overshoot_by_hand() -> None:
+    """A depth reading's b column is (p - start) scaled to max(the band's learnt sigma, this
+    frame's untaught floor) over sigma_b: at 6 m, 2 m past the start, sigma_b 0.1, a floor
+    of 0.2 doubles it (4.0); a learnt 0.3 stands over it (6.0); within the start it is 0."""
+    config = _config("ekf", enabled=True, untaught=0.2)
+    consider = ConsiderCovariance(2, SIGMAS)
+    assert consider.depth_sensitivity(config, 6.0) == [0.0, 2.0, 0.0]
+    consider.untaught_sigma_per_m = 0.2
+    assert consider.depth_sensitivity(config, 6.0) == pytest.approx([0.0, 4.0, 0.0], abs=1e-12)
+    assert consider.depth_sensitivity(config, 3.5) == [0.0, 0.0, 0.0]
+    consider.band_sigma = lambda past_m: 0.3
+    assert consider.depth_sensitivity(config, 6.0) == pytest.approx([0.0, 6.0, 0.0], abs=1e-12)
+
+
+def _untaught_stream(
+    kind: str, untaught: float, near_s: float
+) -> tuple[Array, Array, float]:
+    """(distances, reported variances, the scale's final sigma) of one seeded stream with
+    the scale estimated: the person at 2.5 m for `near_s` seconds (within the overshoot's
+    start: the depth teaches the scale there), then at 6 m for 2 s, the depth 0.3 m long
+    there."""
+    rng = np.random.default_rng(20261223)
+    estimator = create(_config(kind, enabled=True, scale=True, untaught=untaught))
+    distances, variances = [], []
+    for k in range(round((near_s + 2.0) * 30)):
+        t = k / 30.0
+        p = 2.5 if t < near_s else 6.0
+        depth_sigma, kp_sigma = 0.05 + 0.01 * p, 0.05 + 0.06 * p
+        estimate = estimator.update(
+            Measurement(
+                t_ns=round(t * 1e9),
+                depth_m=p + 0.15 * max(p - 4.0, 0.0) + rng.normal(0.0, depth_sigma),
+                depth_sigma_m=depth_sigma,
+                keypoint_m=p * 1.05 + rng.normal(0.0, kp_sigma),
+                keypoint_sigma_m=kp_sigma,
+            )
+        )
+        distances.append(estimate.distance_m)
+        variances.append(estimate.variance_m2)
+    scale = estimator.scale_estimate
+    assert scale is not None
+    return np.array(distances), np.array(variances), scale[1]
+
+
+@pytest.mark.parametrize("kind", ["ekf", "smoother"])
+def test_an_untaught_scale_widens_only_the_variance_and_a_taught_one_nothing(kind: str) -> None:
+    """`depth_noise.overshoot_untaught_sigma_per_m` 0.2: a person seen only at 6 m (the scale
+    never taught) gets a wider reported variance past the start, the estimate unchanged; one
+    who stood at 2.5 m long enough to teach the scale to 0.05 gets exactly the variance
+    without it (the depth within the start has no b column, and past it the floor is off)."""
+    far, far_var, far_sigma = _untaught_stream(kind, 0.0, 0.0)
+    wide, wide_var, _ = _untaught_stream(kind, 0.2, 0.0)
+    assert far_sigma > 0.05  # never taught
+    np.testing.assert_array_equal(wide, far)
+    assert np.all(wide_var >= far_var - 1e-15)
+    assert wide_var[-1] > 1.5 * far_var[-1]
+    taught, taught_var, taught_sigma = _untaught_stream(kind, 0.0, 6.0)
+    floored, floored_var, _ = _untaught_stream(kind, 0.2, 6.0)
+    assert taught_sigma <= 0.05
+    np.testing.assert_array_equal(floored, taught)
+    past = slice(6 * 30, None)
+    np.testing.assert_allclose(floored_var[past], taught_var[past], rtol=1e-12)
+
+
+def test_the_untaught_floor_needs_a_taught_sigma_below_the_scales_prior() -> None:
+    with pytest.raises(
+        ValueError,
+        match=re.escape(
+            "depth_noise.overshoot_taught_scale_sigma (0.1) must be below scale.initial_sigma "
+            "(0.1): the scale's prior alone would count as taught"
+        ),
+    ):
+        EstimatorConfig(
+            depth_noise=DepthNoiseConfig(
+                overshoot_sigma_per_m=0.1,
+                overshoot_untaught_sigma_per_m=0.2,
+                overshoot_taught_scale_sigma=0.1,
+            ),
+            scale=ScaleConfig(enabled=True, initial_sigma=0.1),
+        )
