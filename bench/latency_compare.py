@@ -39,6 +39,10 @@ CONFIGS = {
         "EstimatorConfig(kind='smoother', smoother=SmootherConfig(lag_s=1.0), "
         "scale=ScaleConfig(enabled=True))"
     ),
+    # What ships: that tree's own default.yaml estimator section, at a 1 s lag.
+    "smoother, default.yaml": (
+        "replace(SHIPPED, kind='smoother', smoother=replace(SHIPPED.smoother, lag_s=1.0))"
+    ),
 }
 
 CHILD = """
@@ -47,6 +51,10 @@ sys.path.insert(0, {root!r})
 from bench.latency import simulate
 from estimators.config import EkfConfig, EstimatorConfig, ScaleConfig, SmootherConfig
 from estimators.registry import create
+from dataclasses import replace
+from cbgraph.config import load_config
+from cbgraph.paths import config_path
+SHIPPED = load_config(config_path("default")).estimator
 ms, _ = simulate({frames}, 0)
 out = {{}}
 for name, expr in {configs!r}.items():

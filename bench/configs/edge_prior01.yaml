@@ -10,6 +10,7 @@ extends: default
 # default.yaml's own setting since 2026-12-23; with on_tilt pinned, the default as measured.
 estimator:
   depth_noise:
+    overshoot_untaught_sigma_per_m: 0.0   # as measured: before default.yaml's 0.15 (2026-12-23)
     edge_prior_m: 0.1
   keypoint_check:
     on_tilt: shoulders_unless_depth   # as measured: before default.yaml's shoulders_standby

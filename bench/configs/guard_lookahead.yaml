@@ -9,3 +9,6 @@
 extends: default
 control:
   guard_lookahead_s: 0.5
+estimator:
+  depth_noise:
+    overshoot_untaught_sigma_per_m: 0.0   # as measured: before default.yaml's 0.15 (2026-12-23)

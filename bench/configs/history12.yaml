@@ -10,6 +10,7 @@ extends: default
 # default.yaml's setting since 2026-12-22; with on_tilt: drop, the default of that day.
 estimator:
   depth_noise:
+    overshoot_untaught_sigma_per_m: 0.0   # as measured: before default.yaml's 0.15 (2026-12-23)
     edge_prior_m: 0.0   # as measured: before default.yaml's 0.1 (2026-12-23)
   keypoint_check:
     on_tilt: drop   # as measured: before default.yaml's shoulders (2026-12-23)

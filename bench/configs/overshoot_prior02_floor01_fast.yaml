@@ -8,6 +8,7 @@
 extends: default
 estimator:
   depth_noise:
+    overshoot_untaught_sigma_per_m: 0.0   # as measured: before default.yaml's 0.15 (2026-12-23)
     edge_prior_m: 0.0   # as measured: before default.yaml's 0.1 (2026-12-23)
     overshoot_sigma_per_m: 0.2
     overshoot_learn_floor: fixed

@@ -5,6 +5,7 @@
 extends: default
 estimator:
   depth_noise:
+    overshoot_untaught_sigma_per_m: 0.0   # as measured: before default.yaml's 0.15 (2026-12-23)
     edge_prior_m: 0.0   # as measured: before default.yaml's 0.1 (2026-12-23)
   keypoint_check:
     on_tilt: shoulders

@@ -12,6 +12,8 @@
 extends: default
 # default.yaml's on_tilt since 2026-12-23; with shoulders_taught_sigma 0, the default as measured.
 estimator:
+  depth_noise:
+    overshoot_untaught_sigma_per_m: 0.0   # as measured: before default.yaml's 0.15 (2026-12-23)
   keypoint_check:
     on_tilt: shoulders_standby
     shoulders_taught_sigma: 0.0   # as measured: before default.yaml's 0.05

@@ -10,5 +10,7 @@
 extends: default
 # default.yaml's own setting since 2026-12-23: this file reruns it.
 estimator:
+  depth_noise:
+    overshoot_untaught_sigma_per_m: 0.0   # as measured: before default.yaml's 0.15 (2026-12-23)
   keypoint_check:
     shoulders_taught_sigma: 0.05

@@ -7,5 +7,7 @@
 #   PYTHONPATH=. python bench/follow.py --first-seed 4 --config bench/configs/velocity_tau0.yaml --output /tmp/tau0
 extends: default
 estimator:
+  depth_noise:
+    overshoot_untaught_sigma_per_m: 0.0   # as measured: before default.yaml's 0.15 (2026-12-23)
   smoother:
     velocity_tau_s: 0.0

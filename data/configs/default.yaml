@@ -107,6 +107,15 @@ estimator:
     # edge_prior01.yaml, by the rule of docs/depth-bias.md): lateral NEES 1.23 -> 1.04 (94.4
     # -> 95.4% within 2 sigma), 2-4 m 0.95 -> 0.83, every RMSE and the closed loop unchanged.
     edge_prior_m: 0.1
+    # While the person's scale is untaught (sigma above 0.05, half its prior), the keypoint
+    # cannot show the overshoot, and the 0.1 prior speaks for cameras it has not seen: the
+    # reported variance carries the overshoot at a sigma of at least 0.15 m per metre past
+    # the start (the estimate is unchanged). Development seeds 0-19 (bench/configs/
+    # overshoot_untaught015.yaml, the rule of docs/depth-bias.md): every RMSE and the closed
+    # loop unchanged; NEES walking 1.15 -> 0.95, running 1.03 -> 0.88, postures 1.27 ->
+    # 0.89, 7-10 m 1.59 -> 1.17 (92.7 -> 96.0% within 2 sigma). 0.2 over-covered postures.
+    overshoot_untaught_sigma_per_m: 0.15
+    overshoot_taught_scale_sigma: 0.05
   keypoint_noise:
     kind: proportional
     relative: 0.06

@@ -31,6 +31,7 @@ estimator:
     overshoot_learn_bands_m: 0.0
     overshoot_learn_bands_grow: false
     edge_band_fraction: 0.0      # beyond the paper (the depth's error near the sides): off
+    overshoot_untaught_sigma_per_m: 0.0  # beyond the paper (a wide overshoot while untaught): off
   keypoint_noise:
     kind: proportional
     relative: 0.06

@@ -181,12 +181,16 @@ def test_with_the_scale_the_smoothers_sigma_stays_bounded_past_the_teaching_rang
     # growth over 0.3 s without a reading, sqrt(q t^3 / 3), is 0.28 m): the regression is
     # the scale's rows, not the motion model's.
     smoother = replace(config.estimator.smoother, accel_sigma_mps2=1.0)
+    # Nor the overshoot's floor while the scale is untaught (default.yaml's 0.15 m per metre
+    # since 2026-12-23), which widens the sigma at 5 m on purpose: 0.205 m at most here.
+    depth_noise = replace(config.estimator.depth_noise, overshoot_untaught_sigma_per_m=0.0)
     config = replace(
         config,
         estimator=replace(
             config.estimator,
             scale=replace(config.estimator.scale, enabled=True),
             smoother=smoother,
+            depth_noise=depth_noise,
         ),
     )
     run = simulate_follow(
