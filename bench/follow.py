@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bench.report import write_report
 from cbgraph.config import load_config
 from cbgraph.paths import config_path
 from cbgraph.pipeline.follow import run_closed_loop, simulate_follow
@@ -136,11 +137,7 @@ def main(argv: list[str] | None = None) -> int:
             )
         lines += ["", f"![{sc}](follow/{sc}_smoother.png) ![{sc}](follow/{sc}_ekf.png)", ""]
     lines += [f"![summary]({summary.name})", ""]
-    out = args.output / "follow.md"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text("\n".join(lines), encoding="utf-8")
-    print("\n".join(lines))
-    print(f"wrote {out}")
+    write_report(lines, args.output / "follow.md")
     return 0
 
 

@@ -26,6 +26,7 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 from bench.accuracy import table  # noqa: E402
+from bench.report import write_report  # noqa: E402
 from cbgraph.config import load_config  # noqa: E402
 from cbgraph.paths import config_path  # noqa: E402
 from cbgraph.pipeline.follow import simulate_follow  # noqa: E402
@@ -129,11 +130,7 @@ def main(argv: list[str] | None = None) -> int:
         + ("adopt it." if adopted else "the config's gains stay."),
         "",
     ]
-    out = args.output / "follow_gains.md"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text("\n".join(lines), encoding="utf-8")
-    print("\n".join(lines))
-    print(f"wrote {out}")
+    write_report(lines, args.output / "follow_gains.md")
     return 0
 
 

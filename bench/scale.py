@@ -34,6 +34,7 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
+from bench.report import write_report  # noqa: E402
 from cbgraph.clock import MonotonicClock  # noqa: E402
 from cbgraph.config import Config, load_config  # noqa: E402
 from cbgraph.frontend.monocular import PinholeModelConfig  # noqa: E402
@@ -387,11 +388,7 @@ def main(argv: list[str] | None = None) -> int:
         )
     lines.append("")
     name = "scale-quick.md" if args.quick else "scale.md"
-    out = args.output / name
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text("\n".join(lines), encoding="utf-8")
-    print("\n".join(lines))
-    print(f"wrote {out}")
+    write_report(lines, args.output / name)
     return 0
 
 

@@ -34,6 +34,7 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 from bench.paper_tables import PAPER_RESULTS_CM  # noqa: E402
+from bench.report import write_report  # noqa: E402
 from cbgraph.config import load_config  # noqa: E402
 from cbgraph.metrics import error_by_band, error_stats  # noqa: E402
 from cbgraph.sim import PAPER_FRONTEND, simulate  # noqa: E402
@@ -158,12 +159,8 @@ def main(argv: list[str] | None = None) -> int:
         *("| " + " | ".join([s, *(bands[s][b] for b in band_names)]) + " |" for s in SCENARIOS),
         "",
     ]
-    args.output.mkdir(parents=True, exist_ok=True)
     name = "single_source.md" if args.seeds == "200-204" else f"single_source-{args.seeds}.md"
-    out = args.output / name
-    out.write_text("\n".join(lines), encoding="utf-8")
-    print("\n".join(lines))
-    print(f"wrote {out}")
+    write_report(lines, args.output / name)
     return 0
 
 

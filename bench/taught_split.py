@@ -27,6 +27,7 @@ if str(REPO) not in sys.path:
 
 from bench.accuracy import table  # noqa: E402
 from bench.held_out import LAG_S  # noqa: E402
+from bench.report import write_report  # noqa: E402
 from cbgraph.config import load_config  # noqa: E402
 from cbgraph.paths import config_path  # noqa: E402
 from cbgraph.sim import SCENARIOS, simulate  # noqa: E402
@@ -127,11 +128,7 @@ def main(argv: list[str] | None = None) -> int:
             table(["scale", "family", "frames", "RMSE [cm]", "share", "NEES"], rows),
             "",
         ]
-    out = args.output / f"taught_split-{Path(args.config).stem}.md"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text("\n".join(lines), encoding="utf-8")
-    print("\n".join(lines))
-    print(f"wrote {out}")
+    write_report(lines, args.output / f"taught_split-{Path(args.config).stem}.md")
     return 0
 
 
