@@ -1,10 +1,11 @@
 """Choosing the follow controller's gains on the oracle loop alone (docs/control.md, "How
 the gains are chosen"): `kp_per_s` x `kd` x `ego_feedforward` over the rule's grid, the
-`truth` estimator (the true distance and rate) on the follow scenarios and the tuning
-seeds 4-7. A gain is admissible when, in each scenario, the oracle's worst minimum range
-is not lower than with the config's gains and its mean time below 3 m not higher; the
-admissible gain with the lowest mean relative set-point RMSE is chosen, and adopted only
-if it is at least 2% lower. No estimator runs here. Writes bench/results/follow_gains.md.
+`truth` estimator (the true distance and rate) on the follow scenarios (one seed: the
+oracle's runs do not depend on it). A gain is admissible when, in each scenario, the
+oracle's minimum range is not lower than with the config's gains and its time below 3 m
+not higher; the admissible gain with the lowest mean relative set-point RMSE is chosen,
+and adopted only if it is at least 2% lower. No estimator runs here. Writes
+bench/results/follow_gains.md.
 
     PYTHONPATH=. python bench/follow_gains.py [--config CFG] [--jobs 2]
 """
@@ -33,7 +34,10 @@ from cbgraph.pipeline.follow import simulate_follow  # noqa: E402
 from cbgraph.sim.closed_loop import follow_metrics  # noqa: E402
 
 SCENARIOS = ("outdoor_walk", "outdoor_run", "outdoor_postures")
-SEEDS = (4, 5, 6, 7)
+# The oracle does not depend on the seed (each scenario's trajectory is fixed and `truth`
+# reads no sensor noise: seeds 4-7 gave the same figures to the last digit), so one seed
+# stands for the follow tuning seeds 4-7.
+SEEDS = (4,)
 GRID = {
     "kp_per_s": (0.8, 1.0, 1.2, 1.5),
     "kd": (0.6, 0.8, 1.0),
@@ -118,9 +122,9 @@ def main(argv: list[str] | None = None) -> int:
         "",
         f"Command: `{command}`",
         "",
-        f"The `truth` estimator, follow tuning seeds {SEEDS[0]}-{SEEDS[-1]}; the rule: "
-        'docs/control.md, "How the gains are chosen". Per cell: mean set-point RMSE (m), '
-        "worst minimum range (m), mean time below 3 m (s) over the seeds. The config's gains: "
+        f"The `truth` estimator, seed {SEEDS[0]} (the oracle does not depend on the seed); "
+        'the rule: docs/control.md, "How the gains are chosen". Per cell: mean set-point RMSE (m), '
+        "minimum range (m), time below 3 m (s). The config's gains: "
         f"kp {current[0]:g}, kd {current[1]:g}, ff {current[2]:g}.",
         "",
         table(header, body),

@@ -1,8 +1,10 @@
 """Where the far bands' error lies: the smoother's online error at 4-7 m and 7-10 m split
 by whether the person's scale was taught on that frame (its sigma at most
 `depth_noise.overshoot_taught_scale_sigma`), per overshoot family, on the development
-worlds of `bench/dev_sweep.py` (never the held-back seeds). A frame whose scale is not
-taught cannot tell a long depth from a tall person; one whose scale is taught can.
+worlds of `bench/dev_sweep.py` (never the held-back seeds; as there, the worlds are
+default.yaml's `sim:` and `--config` sets the estimator and the front end). A frame whose
+scale is not taught cannot tell a long depth from a tall person; one whose scale is
+taught can.
 
     PYTHONPATH=. python bench/taught_split.py [--seeds 5] [--config default]
 
@@ -53,11 +55,12 @@ def one_run(job: tuple[str, str, int, str]) -> tuple[str, Arrays]:
     n = len(run.truth_m)
     est, var, taught = np.full(n, np.nan), np.full(n, np.nan), np.zeros(n, dtype=bool)
     for i, m in enumerate(run.measurements(own.frontend)):
+        # The scale the frame's readings are judged with: the one before its update.
+        scale = estimator.scale_estimate  # type: ignore[attr-defined]
+        taught[i] = scale is not None and scale[1] <= taught_sigma
         e = estimator.update(m)
         if e.initialized and not e.dropped:
             est[i], var[i] = e.distance_m, e.variance_m2
-        scale = estimator.scale_estimate  # type: ignore[attr-defined]
-        taught[i] = scale is not None and scale[1] <= taught_sigma
     return family, (np.asarray(run.truth_m, dtype=np.float64), est, var, taught)
 
 

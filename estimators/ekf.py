@@ -253,6 +253,9 @@ class PaperEkf:
         self._joint = None
         self._previous_keypoint_m = None
         self._last = None
+        # The new track's scale starts from its prior: untaught for the overshoot's floor
+        # from this frame on (the guard judged it with the old scale).
+        self._consider.untaught_sigma_per_m = self.config.depth_noise.overshoot_untaught_sigma_per_m
 
     def update(self, measurement: Measurement) -> Estimate:
         """Run one prediction and the corrections this frame's readings allow."""

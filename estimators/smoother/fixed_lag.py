@@ -495,6 +495,9 @@ class FixedLagSmoother:
             # readings, and (`scale.reset: new_track`) the scale's prior, as for a new target.
             self.stats.jump_restarts += 1
             self._reset_scale = self._scaled and self.config.scale.reset == "new_track"
+            if self._reset_scale:  # untaught from this frame on (the guard had the old one)
+                floor = self.config.depth_noise.overshoot_untaught_sigma_per_m
+                self._consider.untaught_sigma_per_m = floor
             return self._start(t_ns, t_s, r, dt_s)
         self.stats.depth_gated += depth_gated
         standby, r = gated is not r, gated

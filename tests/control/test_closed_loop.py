@@ -182,7 +182,7 @@ def test_with_the_scale_the_smoothers_sigma_stays_bounded_past_the_teaching_rang
     # the scale's rows, not the motion model's.
     smoother = replace(config.estimator.smoother, accel_sigma_mps2=1.0)
     # Nor the overshoot's floor while the scale is untaught (default.yaml's 0.15 m per metre
-    # since 2026-12-23), which widens the sigma at 5 m on purpose: 0.205 m at most here.
+    # since 2026-12-23), which widens the sigma at 5 m on purpose (bounded below).
     depth_noise = replace(config.estimator.depth_noise, overshoot_untaught_sigma_per_m=0.0)
     config = replace(
         config,
@@ -200,3 +200,17 @@ def test_with_the_scale_the_smoothers_sigma_stays_bounded_past_the_teaching_rang
     assert len(sigma) > 100
     assert float(sigma.max()) < 0.2, float(sigma.max())
     assert float(sigma[-30:].mean()) < 0.12
+    # With the floor (default.yaml's): wider by what the untaught overshoot adds at 5 m.
+    config = replace(
+        config,
+        estimator=replace(
+            config.estimator,
+            depth_noise=replace(depth_noise, overshoot_untaught_sigma_per_m=0.15),
+        ),
+    )
+    run = simulate_follow(
+        config, "outdoor_postures", estimator="smoother", seed=4, max_duration_s=4.0
+    )
+    floored = run.sigma_m[np.isfinite(run.sigma_m)]
+    assert float(floored.max()) < 0.25, float(floored.max())
+    assert float(floored.max()) > float(sigma.max())

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import re
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -522,8 +523,9 @@ def _untaught_stream(
 def test_an_untaught_scale_widens_only_the_variance_and_a_taught_one_nothing(kind: str) -> None:
     """`depth_noise.overshoot_untaught_sigma_per_m` 0.2: a person seen only at 6 m (the scale
     never taught) gets a wider reported variance past the start, the estimate unchanged; one
-    who stood at 2.5 m long enough to teach the scale to 0.05 gets exactly the variance
-    without it (the depth within the start has no b column, and past it the floor is off)."""
+    who stood at 2.5 m long enough to teach the scale to 0.05 gets the variance without it
+    on every frame (the depth within the start has no b column, and past it the floor is
+    off)."""
     far, far_var, far_sigma = _untaught_stream(kind, 0.0, 0.0)
     wide, wide_var, _ = _untaught_stream(kind, 0.2, 0.0)
     assert far_sigma > 0.05  # never taught
@@ -534,8 +536,42 @@ def test_an_untaught_scale_widens_only_the_variance_and_a_taught_one_nothing(kin
     floored, floored_var, _ = _untaught_stream(kind, 0.2, 6.0)
     assert taught_sigma <= 0.05
     np.testing.assert_array_equal(floored, taught)
-    past = slice(6 * 30, None)
-    np.testing.assert_allclose(floored_var[past], taught_var[past], rtol=1e-12)
+    np.testing.assert_allclose(floored_var, taught_var, rtol=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["ekf", "smoother"])
+def test_with_default_yamls_estimators_the_floor_widens_only_the_variance(kind: str) -> None:
+    """default.yaml's estimator section (the learnt overshoot and its bands, the gate, the
+    keypoint check) on a person seen only at 6-7 m, the depth 0.3 m long: with the floor the
+    estimate is the same frame by frame and the reported variance at least as wide, wider
+    at the end; without it the learnt sigma alone."""
+    from cbgraph.config import load_config
+
+    shipped = load_config("default").estimator
+    assert shipped.depth_noise.overshoot_untaught_sigma_per_m == 0.15
+    off = replace(
+        shipped, depth_noise=replace(shipped.depth_noise, overshoot_untaught_sigma_per_m=0.0)
+    )
+    runs = []
+    for config in (shipped, off):
+        rng = np.random.default_rng(20261223)
+        estimator = create(replace(config, kind=kind))
+        out = []
+        for k in range(90):
+            p = 6.5 + 0.5 * math.sin(k / 30.0)
+            estimate = estimator.update(
+                Measurement(
+                    t_ns=round(k * 1e9 / 30),
+                    depth_m=p + 0.3 + rng.normal(0.0, 0.05),
+                    keypoint_m=p + rng.normal(0.0, 0.15),
+                )
+            )
+            out.append((estimate.distance_m, estimate.variance_m2))
+        runs.append(np.array(out))
+    on, without = runs
+    np.testing.assert_array_equal(on[:, 0], without[:, 0])
+    assert np.all(on[:, 1] >= without[:, 1] - 1e-15)
+    assert on[-1, 1] > 1.2 * without[-1, 1], (on[-1, 1], without[-1, 1])
 
 
 def test_the_untaught_floor_needs_a_taught_sigma_below_the_scales_prior() -> None:
