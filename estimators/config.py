@@ -542,24 +542,23 @@ class EstimatorConfig:
                 "depth_noise.overshoot_learn_s needs depth_bias off (with it the state "
                 "estimates the overshoot)"
             )
-        taught = self.keypoint_check.shoulders_taught_sigma
-        if self.scale.enabled and taught >= self.scale.initial_sigma:
-            raise ValueError(
-                f"keypoint_check.shoulders_taught_sigma ({taught}) must be below "
-                f"scale.initial_sigma ({self.scale.initial_sigma}): the scale's prior alone "
-                "would count as taught"
+        # Sigmas at or below which the scale counts as taught: its prior alone must not.
+        taught_sigmas = [
+            ("keypoint_check.shoulders_taught_sigma", self.keypoint_check.shoulders_taught_sigma)
+        ]
+        if self.depth_noise.overshoot_untaught_sigma_per_m > 0:
+            taught_sigmas.append(
+                (
+                    "depth_noise.overshoot_taught_scale_sigma",
+                    self.depth_noise.overshoot_taught_scale_sigma,
+                )
             )
-        taught_sigma = self.depth_noise.overshoot_taught_scale_sigma
-        if (
-            self.scale.enabled
-            and self.depth_noise.overshoot_untaught_sigma_per_m > 0
-            and taught_sigma >= self.scale.initial_sigma
-        ):
-            raise ValueError(
-                f"depth_noise.overshoot_taught_scale_sigma ({taught_sigma}) must be below "
-                f"scale.initial_sigma ({self.scale.initial_sigma}): the scale's prior alone "
-                "would count as taught"
-            )
+        for key, taught in taught_sigmas:
+            if self.scale.enabled and taught >= self.scale.initial_sigma:
+                raise ValueError(
+                    f"{key} ({taught}) must be below scale.initial_sigma "
+                    f"({self.scale.initial_sigma}): the scale's prior alone would count as taught"
+                )
         if self.depth_bias.enabled and not self.depth_noise.overshoot_sigma_per_m > 0:
             raise ValueError(
                 "depth_bias.enabled needs depth_noise.overshoot_sigma_per_m > 0 (the bias's "

@@ -168,6 +168,16 @@ class ConsiderCovariance:
         C[index] = [0.0] * N_CONSIDERED
         self._C = C
 
+    def set_frame(
+        self, edge_sigma_m: float, untaught_sigma_per_m: float, overshoot_sigma_per_m: float
+    ) -> None:
+        """This frame's readings as the estimator's guard gave them: the extra depth sigma
+        near a side (m), the overshoot's floor while the scale is untaught and its learnt
+        sigma (m/m; `set_overshoot_sigma`)."""
+        self.edge_sigma_m = edge_sigma_m
+        self.untaught_sigma_per_m = untaught_sigma_per_m
+        self.set_overshoot_sigma(overshoot_sigma_per_m)
+
     def set_overshoot_sigma(self, sigma_per_m: float) -> None:
         """b's sigma is now `sigma_per_m` (learnt, `estimators.overshoot`), as if it had been
         from the track's start: the gains do not depend on it, and with e = w + D b (w

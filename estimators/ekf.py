@@ -276,9 +276,10 @@ class PaperEkf:
                 self.config.scale.initial_sigma,
             )
         readings = self._guard.readings(measurement, keypoint_scale)
-        self._consider.edge_sigma_m = self._guard.edge_sigma_m
-        self._consider.untaught_sigma_per_m = self._guard.untaught_overshoot_sigma_per_m
-        self._consider.set_overshoot_sigma(self._guard.overshoot_sigma_per_m)
+        guard = self._guard
+        self._consider.set_frame(
+            guard.edge_sigma_m, guard.untaught_overshoot_sigma_per_m, guard.overshoot_sigma_per_m
+        )
         travel_m = 0.0 if self._ego is None else self._ego.displacement_m(measurement, dt_s)
         if readings.depth_m is not None or readings.keypoint_m is not None:
             last, max_gap_s = self._last_reading_t_ns, self.config.ekf.max_gap_s

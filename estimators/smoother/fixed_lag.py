@@ -309,9 +309,10 @@ class FixedLagSmoother:
                 current = (self.config.scale.initial, self.config.scale.initial_sigma)
             keypoint_scale = current
         readings = self._guard.readings(measurement, keypoint_scale)
-        self._consider.edge_sigma_m = self._guard.edge_sigma_m
-        self._consider.untaught_sigma_per_m = self._guard.untaught_overshoot_sigma_per_m
-        self._consider.set_overshoot_sigma(self._guard.overshoot_sigma_per_m)
+        guard = self._guard
+        self._consider.set_frame(
+            guard.edge_sigma_m, guard.untaught_overshoot_sigma_per_m, guard.overshoot_sigma_per_m
+        )
         ego = self._ego
         self._travel_m = 0.0 if ego is None else ego.displacement_m(measurement, dt_s)
         if self._t0_ns is None:
