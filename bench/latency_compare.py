@@ -17,7 +17,10 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
+import importlib.metadata
 import json
+import os
+import platform
 import statistics
 import subprocess
 import sys
@@ -125,7 +128,9 @@ def main(argv: list[str] | None = None) -> int:
         f"Command: `python {' '.join(['bench/latency_compare.py', *sys.argv[1:]])}`  ",
         f"Date: {dt.datetime.now():%Y-%m-%d %H:%M}; {args.rounds} interleaved rounds of "
         f"{args.frames} frames at 30 Hz (bench/latency.py's stream), one child process per "
-        "tree and round; the median over rounds of each round's p50 and p99.",
+        "tree and round; the median over rounds of each round's p50 and p99.  ",
+        f"Python {platform.python_version()}, gtsam {importlib.metadata.version('gtsam')}, "
+        f"{os.cpu_count()} CPUs; load average {os.getloadavg()[0]:.1f} at the end.",
         "",
         "| configuration | base p50 (ms) | this p50 (ms) | p50 ratio | base p99 (ms) | "
         "this p99 (ms) | p99 ratio |",

@@ -211,10 +211,12 @@ class StateLayout:
     def valid(self, x: Vector, P_: Matrix) -> bool:
         """A usable state: finite, positive variances of p and v (and s and b), a scale of
         at least `MIN_SCALE`."""
-        # A sum is finite only if every term is (numpy reductions cost more on tiny arrays).
-        if not math.isfinite(float(x.sum()) + float(P_.sum())):
+        # A sum is finite only if every term is (on Python floats: numpy reductions cost
+        # more on arrays this small).
+        xs, Ps = x.tolist(), P_.tolist()
+        if not math.isfinite(sum(xs) + sum([sum(row) for row in Ps])):
             return False
-        return self.usable(x, P_)
+        return self.usable(xs, Ps)
 
     def usable(self, x: Vector | FloatVector, P_: Matrix | FloatMatrix) -> bool:
         """`valid` for a state already known to be finite (what `correct` returns); arrays

@@ -21,12 +21,13 @@ vector key X(k) per frame holding the state of `estimators.state.StateLayout`.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import gtsam
 import numpy as np
 
-from estimators.state import Matrix, Step, Vector
+from estimators.state import FloatMatrix, Matrix, Step, Vector
 
 __all__ = [
     "MIN_SCALE_RANDOM_WALK",
@@ -37,6 +38,7 @@ __all__ = [
     "motion_factor",
     "on_p_prior",
     "process_noise",
+    "process_noise_floats",
     "robust_variance",
     "scale_variance",
     "whitened_motion",
@@ -50,13 +52,17 @@ Row = tuple[Vector, float]  # (h, R): a linear reading h x with variance R
 # hour, nothing next to the EKF's exact zero.
 MIN_SCALE_RANDOM_WALK = 1e-6
 
-_UNIT1 = gtsam.noiseModel.Unit.Create(1)
-
 
 def process_noise(dt_s: float, accel_sigma_mps2: float) -> Matrix:
     """Q(dt) of [p, v] under white acceleration with density q = accel_sigma^2 (m^2/s^3)."""
+    return np.array(process_noise_floats(dt_s, accel_sigma_mps2))
+
+
+def process_noise_floats(dt_s: float, accel_sigma_mps2: float) -> FloatMatrix:
+    """`process_noise` as lists (what `StateLayout.step_floats` takes)."""
     q = accel_sigma_mps2 * accel_sigma_mps2
-    return q * np.array([[dt_s**3 / 3.0, dt_s**2 / 2.0], [dt_s**2 / 2.0, dt_s]])
+    q_pv = q * (dt_s**2 / 2.0)
+    return [[q * (dt_s**3 / 3.0), q_pv], [q_pv, q * dt_s]]
 
 
 def scale_variance(dt_s: float, random_walk_sigma_per_sqrt_s: float) -> float:
@@ -66,8 +72,8 @@ def scale_variance(dt_s: float, random_walk_sigma_per_sqrt_s: float) -> float:
     return sigma * sigma * dt_s
 
 
-def whitened_motion(dt_s: float, accel_sigma_mps2: float) -> tuple[Matrix, Matrix]:
-    """(A1, A2) with A1 x_{k-1} + A2 x_k = L^-1 (x_k - F x_{k-1}) on [p, v], Q = L L^T.
+def _whitening_pv(dt_s: float, accel_sigma_mps2: float) -> tuple[float, float, float]:
+    """(w11, w21, w22) of W = L^-1 on [p, v], Q = L L^T (lower triangular).
 
     Closed-form Cholesky of Q: L11 = sqrt(q dt^3/3), L21 = (q dt^2/2) / L11 and
     L22 = sqrt(q dt - L21^2) = sqrt(q dt / 4).
@@ -76,7 +82,13 @@ def whitened_motion(dt_s: float, accel_sigma_mps2: float) -> tuple[Matrix, Matri
     l11 = math.sqrt(q * dt_s**3 / 3.0)
     l21 = q * dt_s**2 / 2.0 / l11
     l22 = math.sqrt(q * dt_s / 4.0)
-    w11, w21, w22 = 1.0 / l11, -l21 / (l11 * l22), 1.0 / l22  # W = L^-1, lower triangular
+    return 1.0 / l11, -l21 / (l11 * l22), 1.0 / l22
+
+
+def whitened_motion(dt_s: float, accel_sigma_mps2: float) -> tuple[Matrix, Matrix]:
+    """(A1, A2) with A1 x_{k-1} + A2 x_k = L^-1 (x_k - F x_{k-1}) on [p, v], Q = L L^T
+    (`_whitening_pv`)."""
+    w11, w21, w22 = _whitening_pv(dt_s, accel_sigma_mps2)
     A2 = np.array([[w11, 0.0], [w21, w22]])
     A1 = -np.array([[w11, w11 * dt_s], [w21, w21 * dt_s + w22]])  # -W F
     return A1, A2
@@ -85,28 +97,33 @@ def whitened_motion(dt_s: float, accel_sigma_mps2: float) -> tuple[Matrix, Matri
 def whitening(dt_s: float, accel_sigma_mps2: float, Q: Matrix) -> Matrix:
     """W with W^T W = Q^-1 for a `Step`'s Q: the closed form of `whitened_motion` on [p, v]
     (Q's [p, v] block must be `process_noise(dt_s, accel_sigma_mps2)`), 1 / sqrt(Q_ii) on
-    every further (independent) component."""
+    every further (independent) component. Built on Python floats: one array, where numpy
+    calls on a 3x3 would cost more than the arithmetic on every frame."""
     n = Q.shape[0]
-    W = np.zeros((n, n))
-    W[:2, :2] = whitened_motion(dt_s, accel_sigma_mps2)[1]
+    W = [[0.0] * n for _ in range(n)]
+    W[0][0], W[1][0], W[1][1] = _whitening_pv(dt_s, accel_sigma_mps2)
+    diagonal = Q.diagonal().tolist()
     for i in range(2, n):
-        W[i, i] = 1.0 / math.sqrt(float(Q[i, i]))
-    return W
+        W[i][i] = 1.0 / math.sqrt(diagonal[i])
+    return np.array(W)
 
 
 def motion_factor(key_prev: int, key: int, step: Step, W: Matrix) -> gtsam.LinearContainerFactor:
     """The motion factor W (x_k - F x_{k-1} - u) between X(k-1) and X(k) (see the module
     docstring): A1 = -W F, A2 = W, b = W u."""
     n = W.shape[0]
-    b = W @ step.u
-    jacobian = gtsam.JacobianFactor(
-        key_prev, -W @ step.F, key, W, b, gtsam.noiseModel.Unit.Create(n)
-    )
+    jacobian = gtsam.JacobianFactor(key_prev, -(W @ step.F), key, W, W @ step.u, _unit(n))
     zero = np.zeros(n)
     origin = gtsam.Values()
     origin.insert(key_prev, zero)
     origin.insert(key, zero)
     return gtsam.LinearContainerFactor(jacobian, origin)
+
+
+@functools.cache
+def _unit(n: int) -> gtsam.noiseModel.Unit:
+    """The unit noise model of dimension `n` (immutable: one per size)."""
+    return gtsam.noiseModel.Unit.Create(n)
 
 
 def keypoint_factor(
@@ -118,7 +135,7 @@ def keypoint_factor(
     Returns the factor and (h, sigma^2) for the covariance recursion."""
     # kp ~ h(x_lin) + h (x - x_lin): a linear reading of h x equal to kp - h(x_lin) + h x_lin.
     z = keypoint_m - predicted_m + float(h @ x_lin)
-    jacobian = gtsam.JacobianFactor(key, (h / sigma_m)[None, :], np.array([z / sigma_m]), _UNIT1)
+    jacobian = gtsam.JacobianFactor(key, (h / sigma_m)[None, :], np.array([z / sigma_m]), _unit(1))
     origin = gtsam.Values()
     origin.insert(key, np.zeros(h.shape[0]))
     return gtsam.LinearContainerFactor(jacobian, origin), (h, sigma_m * sigma_m)
@@ -133,7 +150,9 @@ def depth_row_factor(
     coordinates. GTSAM's `noiseModel.Robust` wraps only nonlinear factors and
     relinearisation is off, so this is the same reading the robust prior on p is."""
     sigma = math.sqrt(variance_m2)
-    jacobian = gtsam.JacobianFactor(key, (h / sigma)[None, :], np.array([depth_m / sigma]), _UNIT1)
+    jacobian = gtsam.JacobianFactor(
+        key, (h / sigma)[None, :], np.array([depth_m / sigma]), _unit(1)
+    )
     origin = gtsam.Values()
     origin.insert(key, np.zeros(h.shape[0]))
     return gtsam.LinearContainerFactor(jacobian, origin)

@@ -109,6 +109,7 @@ from estimators.smoother.factors import (
     motion_factor,
     on_p_prior,
     process_noise,
+    process_noise_floats,
     robust_variance,
     scale_variance,
     whitening,
@@ -117,7 +118,7 @@ from estimators.smoother.solver import (
     BACKENDS,
     GTSAM_ERRORS,
     batch_marginals,
-    estimate_vector,
+    estimate_vectors,
     new_solver,
 )
 from estimators.smoother.window import Frame, Window, WindowCovariances
@@ -182,7 +183,7 @@ class FixedLagSmoother:
         self._mestimator = mestimator(cfg.robust, cfg.robust_threshold)
         self._solver: gtsam.FixedLagSmoother | None = None
         self._window = Window(self.stats)
-        self._covariances = WindowCovariances(self._layout.unit_p)
+        self._covariances = WindowCovariances(self._layout.dim)
         # The reported variance with the errors every frame shares (`consider.enabled`).
         self._consider = ConsiderCovariance(
             self._layout.dim, considered_sigmas(config), config.depth_noise.correlation_s
@@ -411,7 +412,7 @@ class FixedLagSmoother:
         tag = self._consider_frame(prior)
         try:
             self._solver = new_solver(self.config.smoother)
-            x, P, smoothed = self._solve(graph, key, x0, t_s, t_ns, None, [], tag)
+            x, P, smoothed = self._solve(graph, key, x0, t_s, t_ns, None, tag)
         except GTSAM_ERRORS:
             # A prior on every component and a reading: this cannot be singular, but never
             # crash: start from the reading with P0 and no window (a keypoint counts as used
@@ -447,7 +448,7 @@ class FixedLagSmoother:
         (`_reset_scale`) a fresh draw from its prior plus the walk. `seen`: the frame has a
         usable reading (with `velocity_tau_unseen_only` the velocity then does not revert)."""
         cfg_s = self.config.smoother
-        Q_pv = process_noise(dt_s, cfg_s.accel_sigma_mps2)
+        Q_pv = process_noise_floats(dt_s, cfg_s.accel_sigma_mps2)
         tau_s = 0.0 if cfg_s.velocity_tau_unseen_only and seen else self._velocity_tau_s
         bias = (1.0, 0.0)
         if self._layout.biased:
@@ -586,7 +587,7 @@ class FixedLagSmoother:
             rows.append(keypoint_row)
         tag = self._consider_frame(P_gain)
         try:
-            x, P, smoothed = self._solve(graph, key, x_pred, t_s, t_ns, step, rows, tag)
+            x, P, smoothed = self._solve(graph, key, x_pred, t_s, t_ns, (step, rows, P_gain), tag)
         except GTSAM_ERRORS:
             return None
         return x, P, smoothed, depth_var is not None, keypoint_row is not None
@@ -764,15 +765,14 @@ class FixedLagSmoother:
         x_init: Vector,
         t_s: float,
         t_ns: int,
-        step: Step | None,
-        rows: list[Row],
+        motion: tuple[Step, list[Row], Matrix] | None,
         consider: tuple[float, float] = (1.0, 0.0),
     ) -> tuple[Vector, Matrix, SmoothedEstimate | None]:
         """Update the solver with X(k) = `x_init` and `graph`; the online and smoothed answers.
 
-        `step` is the motion from the previous frame (None for a window's first frame) and
-        `rows` each reading's (h, R) on the state, for the covariance recursion; `consider`
-        the frame's `Frame.consider`.
+        `motion`: for the covariance recursion, the step from the previous frame, each
+        reading's (h, R) on the state and the predicted covariance GTSAM's gains come from
+        (None for a window's first frame); `consider` the frame's `Frame.consider`.
         Raises a GTSAM RuntimeError (or ValueError for a non-finite result).
         """
         solver = self._solver
@@ -791,14 +791,16 @@ class FixedLagSmoother:
         oldest = window.oldest
         report_smoothed = window.full or t_s - oldest.t_s >= self.config.smoother.lag_s
         if isinstance(solver, gtsam.IncrementalFixedLagSmoother):
-            x = estimate_vector(solver, key)
+            vectors = estimate_vectors(solver, [key, oldest.key] if report_smoothed else [key])
+            x = vectors[0]
             P = np.asarray(solver.marginalCovariance(key))  # at the root: cheap
-            if step is None:
+            if motion is None:
                 self._covariances.start(P)
             else:
-                self._covariances.advance(step, rows, P, popped)
+                step, rows, P_pred = motion
+                self._covariances.advance(step, rows, P_pred, P, popped)
             if report_smoothed:
-                xs = estimate_vector(solver, oldest.key)
+                xs = vectors[1]
                 Ps = self._covariances.smoothed[0]
         else:
             assert isinstance(solver, gtsam.BatchFixedLagSmoother)

@@ -8,7 +8,7 @@ import numpy as np
 from estimators.config import SmootherConfig
 from estimators.state import Matrix, Vector
 
-__all__ = ["BACKENDS", "GTSAM_ERRORS", "batch_marginals", "estimate_vector", "new_solver"]
+__all__ = ["BACKENDS", "GTSAM_ERRORS", "batch_marginals", "estimate_vectors", "new_solver"]
 
 
 BACKENDS = ("incremental", "batch")
@@ -42,14 +42,18 @@ def new_solver(cfg: SmootherConfig) -> gtsam.FixedLagSmoother:
     return gtsam.IncrementalFixedLagSmoother(cfg.lag_s, params)
 
 
-def estimate_vector(solver: gtsam.IncrementalFixedLagSmoother, key: int) -> Vector:
-    """The current estimate of one vector variable. gtsam 4.3.0 wraps it on the smoother;
-    4.3a1 (the only gtsam wheel for a Jetson's Python 3.10) only on its iSAM2, which the
-    smoother's accessor returns as a copy: slower, the same numbers."""
+def estimate_vectors(solver: gtsam.IncrementalFixedLagSmoother, keys: list[int]) -> list[Vector]:
+    """The current estimates of the vector variables `keys`. gtsam 4.3.0 wraps
+    `calculateEstimateVector` on the smoother; 4.3a1 (the only gtsam wheel for a Jetson's
+    Python 3.10) only on its iSAM2, and the smoother's `getISAM2` returns a copy of it, Bayes
+    tree and all (about 50 us a call at a 1 s lag on the 2-core x86-64 machine, twice a
+    frame). There one `calculateEstimate` (the window's values, a few us) serves every key:
+    the same numbers."""
     method = getattr(solver, "calculateEstimateVector", None)
     if method is not None:
-        return np.asarray(method(key), dtype=np.float64)
-    return np.asarray(solver.getISAM2().calculateEstimateVector(key), dtype=np.float64)
+        return [np.asarray(method(key), dtype=np.float64) for key in keys]
+    values = solver.calculateEstimate()
+    return [np.asarray(values.atVector(key), dtype=np.float64) for key in keys]
 
 
 def batch_marginals(

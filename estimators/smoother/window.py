@@ -18,7 +18,7 @@ import numpy as np
 
 from estimators.base import EstimatorStats
 from estimators.smoother.factors import Row
-from estimators.state import Matrix, Step, Vector
+from estimators.state import Matrix, Step
 
 __all__ = ["Frame", "Window", "WindowCovariances"]
 
@@ -114,10 +114,8 @@ class WindowCovariances:
     `tests/estimators/test_smoother.py` checks it against GTSAM's own marginals.
     """
 
-    def __init__(self, unit_p: Vector) -> None:
-        """`unit_p`: the layout's row of a reading of p alone (`StateLayout.unit_p`)."""
-        dim = unit_p.shape[0]
-        self._unit_p = unit_p
+    def __init__(self, dim: int) -> None:
+        """`dim`: the state's size (`StateLayout.dim`)."""
         self.smoothed = np.zeros((0, dim, dim))
         self.cross = np.zeros((0, dim, dim))
 
@@ -126,29 +124,46 @@ class WindowCovariances:
         self.smoothed = P[None].copy()
         self.cross = P[None].copy()
 
-    def advance(self, step: Step, rows: list[Row], P_online: Matrix, popped: int) -> None:
+    def advance(
+        self, step: Step, rows: list[Row], P_pred: Matrix, P_online: Matrix, popped: int
+    ) -> None:
         """Carry the window over `step` and this frame's readings `rows`, drop the `popped`
         oldest frames and append the newest, whose covariance is GTSAM's marginal
         `P_online`: carried from frame to frame the recursion's rounding would grow (the
         scale's variance is ~1e-6 of p's and the keypoint row couples them), so it only
-        carries each frame over the window, from an exact start. The readings are applied
-        one after the other (equal to all at once: their errors are independent), each a
-        rank-one update."""
-        F = step.F
-        Ps, Cs = self.smoothed, self.cross @ F.T
-        P_pred: Matrix | None = None
-        for h, R in rows:
-            if not math.isfinite(R):
-                continue
-            if P_pred is None:
-                P_pred = F @ Ps[-1] @ F.T + step.Q
-            if h is self._unit_p:  # a reading of p alone: columns, not products
-                g, Ph = Cs[:, :, 0], P_pred[:, 0]
-            else:
-                g, Ph = Cs @ h, P_pred @ h  # g (n, d): Cov(x_j, h x_{k+1})
-            S = float(h @ Ph) + R
-            Ps = Ps - g[:, :, None] * g[:, None, :] / S
-            Cs = Cs - g[:, :, None] * Ph[None, None, :] / S
-            P_pred = P_pred - np.outer(Ph, Ph) / S
+        carries each frame over the window, from an exact start. `P_pred`: the newest
+        frame's predicted covariance F P F^T + Q (that of the prior GTSAM's gains come from).
+
+        The readings (those of finite variance) are applied together, as one block: with
+        their rows H (r x d), S = H P^- H^T + diag(R) = L L^T and G = C H^T (every frame's
+        cross covariance stacked, n d x r), B = G L^-T removes B B^T from P_{j|k} and
+        B L^-1 H P^- from C_j: equal to applying them one after the other (their errors are
+        independent), in a dozen numpy calls for the whole window, not a dozen per reading."""
+        Ps = self.smoothed
+        n, d, _ = Ps.shape
+        Cs = self.cross.reshape(n * d, d) @ step.F.T  # Cov(x_j, x_{k+1}) = C_j F^T, stacked
+        used = [(h, R) for h, R in rows if math.isfinite(R)]
+        if used:
+            H = np.array([h for h, _ in used])  # (r, d)
+            HP = H @ P_pred  # (r, d): H P^-
+            L_inv = _inverse_cholesky((HP @ H.T).tolist(), [R for _, R in used])
+            B = (Cs @ H.T) @ L_inv.T  # (n d, r)
+            Cs = Cs - B @ (L_inv @ HP)
+            B3 = B.reshape(n, d, len(used))
+            Ps = Ps - B3 @ B3.transpose(0, 2, 1)
         self.smoothed = np.concatenate((Ps[popped:], P_online[None]))
-        self.cross = np.concatenate((Cs[popped:], P_online[None]))
+        self.cross = np.concatenate((Cs.reshape(n, d, d)[popped:], P_online[None]))
+
+
+def _inverse_cholesky(HPH: list[list[float]], R: list[float]) -> Matrix:
+    """L^-1 for S = H P H^T + diag(R) = L L^T (one or two readings written out)."""
+    r = len(R)
+    if r == 1:
+        return np.array([[1.0 / math.sqrt(HPH[0][0] + R[0])]])
+    if r == 2:
+        l11 = math.sqrt(HPH[0][0] + R[0])
+        l21 = HPH[1][0] / l11
+        l22 = math.sqrt(HPH[1][1] + R[1] - l21 * l21)
+        return np.array([[1.0 / l11, 0.0], [-l21 / (l11 * l22), 1.0 / l22]])
+    S = np.array(HPH) + np.diag(R)
+    return np.asarray(np.linalg.inv(np.linalg.cholesky(S)), dtype=np.float64)
