@@ -419,6 +419,10 @@ def budget_verdicts(runs: list[Run]) -> dict[str, str]:
             out[f"{label} p99 < 1 ms at 1 s lag"] = _pass(
                 r.p99_ms < BUDGETS["smoother_p99_ms_at_1s"]
             )
+        if r.name == "smoother, default.yaml":  # what ships, at a 1 s lag
+            out["smoother with default.yaml p99 < 1 ms at 1 s lag"] = _pass(
+                r.p99_ms < BUDGETS["smoother_p99_ms_at_1s"]
+            )
         out[f"{r.name}: flatness < 1.2"] = _pass(r.flatness < BUDGETS["flatness"])
         out[f"{r.name}: RSS growth < 20 MB"] = _pass(r.rss_growth_mb < BUDGETS["memory_growth_mb"])
     return out
