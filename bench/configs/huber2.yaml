@@ -1,0 +1,9 @@
+# default.yaml (2026-12-23) with the smoother's Huber loss starting at 2.0 sigmas of a depth
+# reading's own sigma (1.345 in default.yaml): inside the chi2 gate a reading then keeps
+# more of its weight when the person moves faster than the motion model expects
+# (docs/depth-bias.md, "The Huber loss from the reading's own 2 or 3 sigmas").
+#   PYTHONPATH=. python bench/dev_sweep.py --config bench/configs/huber2.yaml --seeds 20
+extends: default
+estimator:
+  smoother:
+    robust_threshold: 2.0
