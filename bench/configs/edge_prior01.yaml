@@ -9,6 +9,8 @@
 extends: default
 # default.yaml's own setting since 2026-12-23; with on_tilt pinned, the default as measured.
 estimator:
+  scale:
+    teach_max_depth_m: 4.0   # as measured: before default.yaml's 5.0 (2026-12-24)
   depth_noise:
     overshoot_untaught_sigma_per_m: 0.0   # as measured: before default.yaml's 0.15 (2026-12-23)
     edge_prior_m: 0.1

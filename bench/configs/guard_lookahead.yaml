@@ -10,5 +10,7 @@ extends: default
 control:
   guard_lookahead_s: 0.5
 estimator:
+  scale:
+    teach_max_depth_m: 4.0   # as measured: before default.yaml's 5.0 (2026-12-24)
   depth_noise:
     overshoot_untaught_sigma_per_m: 0.0   # as measured: before default.yaml's 0.15 (2026-12-23)

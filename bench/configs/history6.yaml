@@ -5,6 +5,8 @@
 #   PYTHONPATH=. python bench/dev_sweep.py --config bench/configs/history6.yaml --seeds 20
 extends: default
 estimator:
+  scale:
+    teach_max_depth_m: 4.0   # as measured: before default.yaml's 5.0 (2026-12-24)
   depth_noise:
     overshoot_untaught_sigma_per_m: 0.0   # as measured: before default.yaml's 0.15 (2026-12-23)
     edge_prior_m: 0.0   # as measured: before default.yaml's 0.1 (2026-12-23)

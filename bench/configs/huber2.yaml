@@ -5,5 +5,7 @@
 #   PYTHONPATH=. python bench/dev_sweep.py --config bench/configs/huber2.yaml --seeds 20
 extends: default
 estimator:
+  scale:
+    teach_max_depth_m: 4.0   # as measured: before default.yaml's 5.0 (2026-12-24)
   smoother:
     robust_threshold: 2.0

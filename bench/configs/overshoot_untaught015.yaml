@@ -6,6 +6,8 @@
 #   PYTHONPATH=. python bench/dev_sweep.py --config bench/configs/overshoot_untaught015.yaml --seeds 20
 extends: default
 estimator:
+  scale:
+    teach_max_depth_m: 4.0   # as measured: before default.yaml's 5.0 (2026-12-24)
   depth_noise:
     overshoot_untaught_sigma_per_m: 0.15
     overshoot_taught_scale_sigma: 0.05

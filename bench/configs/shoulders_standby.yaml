@@ -12,6 +12,8 @@
 extends: default
 # default.yaml's on_tilt since 2026-12-23; with shoulders_taught_sigma 0, the default as measured.
 estimator:
+  scale:
+    teach_max_depth_m: 4.0   # as measured: before default.yaml's 5.0 (2026-12-24)
   depth_noise:
     overshoot_untaught_sigma_per_m: 0.0   # as measured: before default.yaml's 0.15 (2026-12-23)
   keypoint_check:

@@ -7,6 +7,8 @@
 #   PYTHONPATH=. python bench/follow.py --first-seed 4 --config bench/configs/velocity_tau0.yaml --output /tmp/tau0
 extends: default
 estimator:
+  scale:
+    teach_max_depth_m: 4.0   # as measured: before default.yaml's 5.0 (2026-12-24)
   depth_noise:
     overshoot_untaught_sigma_per_m: 0.0   # as measured: before default.yaml's 0.15 (2026-12-23)
   smoother:

@@ -165,7 +165,7 @@ estimator:
     enabled: false
     tau_s: 3.0               # its correlation time: the slope changes with the range
   scale:
-    # On (docs/scale-and-ego.md): the person's size, learnt from depth within 4 m, calibrates
+    # On (docs/scale-and-ego.md): the person's size, learnt from depth within 4 m (5 m below), calibrates
     # the keypoint. bench/dev_sweep.py (development seeds 0-9) against bench/configs/
     # consider.yaml (the scale off), smoother RMSE 20.85 / 17.39 / 16.58 / 46.18 / 52.64 /
     # 53.68 -> 16.71 / 13.65 / 13.33 / 37.49 / 45.03 / 52.18 cm, bands 2.22 / 4.90 / 24.30 /
@@ -184,13 +184,16 @@ estimator:
     # and missed by 4.7-7.9 sigma (tests/estimators/test_scale.py); follow tuning seed 6 taught
     # s = 0.89 +- 0.02 for a person of 0.98 in 0.5 s.
     teach_correlation_s: 1.0
-    # Only depth up to here teaches the scale. At every range (10 m) it is better on the
-    # development worlds with the scale on (held_out --development: 30 of 46 targets against
-    # 28, running 41.1 against 53.3 cm; follow tuning seeds walking 0.63 m / 2.44 m against
-    # 0.68 m / 2.06 m), but a fuzz draw (a 64 m keypoint, then both sensors at 8 m) taught
-    # s = 0.90 from the state before it had converged, and the EKF was still 10 cm off
-    # after 2 s (docs/scale-and-ego.md).
-    teach_max_depth_m: 4.0
+    # Only depth up to here teaches the scale: 5 m, where the overshoot's prior sigma is at
+    # most 0.1 m, a fifth of the scale's prior on a keypoint distance. Development seeds
+    # 0-19 (bench/configs/teach5.yaml, by the rule of docs/depth-bias.md) against 4 m:
+    # smoother RMSE walking 36.57 -> 35.82, running 44.57 -> 41.11, postures 43.83 -> 40.02
+    # cm, 7-10 m 61.86 -> 57.23, the unbiased families 11.45 / 12.10 -> 11.10 / 11.87, indoor
+    # +1-3% (lateral 10.51 -> 10.82), the closed loop within 1%. 6 m cost the undershoot
+    # family 11% and the walking loop 0.6 m of minimum range. At every range a fuzz draw (a
+    # 64 m keypoint, then both sensors at 8 m) taught s = 0.90 from the state before it had
+    # converged (docs/scale-and-ego.md).
+    teach_max_depth_m: 5.0
     teach_max_width_ratio: 0.9  # nor a torso tilted past ~32 deg (shoulder width / S-H length)
     reset: new_track         # new_track | never
     keypoint_relative: 0.03  # keypoint relative sigma once the scale is estimated
