@@ -165,7 +165,7 @@ estimator:
     enabled: false
     tau_s: 3.0               # its correlation time: the slope changes with the range
   scale:
-    # On (docs/scale-and-ego.md): the person's size, learnt from depth within 4 m (5 m below), calibrates
+    # On (docs/scale-and-ego.md): the person's size, learnt from depth within teach_max_depth_m, calibrates
     # the keypoint. bench/dev_sweep.py (development seeds 0-9) against bench/configs/
     # consider.yaml (the scale off), smoother RMSE 20.85 / 17.39 / 16.58 / 46.18 / 52.64 /
     # 53.68 -> 16.71 / 13.65 / 13.33 / 37.49 / 45.03 / 52.18 cm, bands 2.22 / 4.90 / 24.30 /

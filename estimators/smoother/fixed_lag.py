@@ -558,6 +558,8 @@ class FixedLagSmoother:
         if self._solver is None:
             assert self._x is not None and self._P is not None
             self._reseed(self._x, self._P)
+            if self._solver is None:  # GTSAM refused the reseed too: a failed frame
+                return None
         key_prev = X(self._key)
         key = self._next_key()
         graph = gtsam.NonlinearFactorGraph()
@@ -587,7 +589,7 @@ class FixedLagSmoother:
             rows.append(keypoint_row)
         tag = self._consider_frame(P_gain)
         try:
-            x, P, smoothed = self._solve(graph, key, x_pred, t_s, t_ns, (step, rows, P_gain), tag)
+            x, P, smoothed = self._solve(graph, key, x_pred, t_s, t_ns, (step, rows), tag)
         except GTSAM_ERRORS:
             return None
         return x, P, smoothed, depth_var is not None, keypoint_row is not None
@@ -615,7 +617,7 @@ class FixedLagSmoother:
         try:
             self._solver.update(graph, values, {key: self._t_s})
         except GTSAM_ERRORS:
-            self._solver = None  # the retry in `_step` then fails and keeps the prediction
+            self._solver = None  # `_try_frame` reseeds from the last state, or fails the frame
             return
         # The frame is the last one again: its consider split as it was.
         self._window.append(
@@ -765,14 +767,14 @@ class FixedLagSmoother:
         x_init: Vector,
         t_s: float,
         t_ns: int,
-        motion: tuple[Step, list[Row], Matrix] | None,
+        motion: tuple[Step, list[Row]] | None,
         consider: tuple[float, float] = (1.0, 0.0),
     ) -> tuple[Vector, Matrix, SmoothedEstimate | None]:
         """Update the solver with X(k) = `x_init` and `graph`; the online and smoothed answers.
 
-        `motion`: for the covariance recursion, the step from the previous frame, each
-        reading's (h, R) on the state and the predicted covariance GTSAM's gains come from
-        (None for a window's first frame); `consider` the frame's `Frame.consider`.
+        `motion`: for the covariance recursion, the step from the previous frame and each
+        reading's (h, R) on the state (None for a window's first frame); `consider` the
+        frame's `Frame.consider`.
         Raises a GTSAM RuntimeError (or ValueError for a non-finite result).
         """
         solver = self._solver
@@ -797,8 +799,7 @@ class FixedLagSmoother:
             if motion is None:
                 self._covariances.start(P)
             else:
-                step, rows, P_pred = motion
-                self._covariances.advance(step, rows, P_pred, P, popped)
+                self._covariances.advance(*motion, P, popped)
             if report_smoothed:
                 xs = vectors[1]
                 Ps = self._covariances.smoothed[0]

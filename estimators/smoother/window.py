@@ -124,46 +124,69 @@ class WindowCovariances:
         self.smoothed = P[None].copy()
         self.cross = P[None].copy()
 
-    def advance(
-        self, step: Step, rows: list[Row], P_pred: Matrix, P_online: Matrix, popped: int
-    ) -> None:
+    def advance(self, step: Step, rows: list[Row], P_online: Matrix, popped: int) -> None:
         """Carry the window over `step` and this frame's readings `rows`, drop the `popped`
         oldest frames and append the newest, whose covariance is GTSAM's marginal
         `P_online`: carried from frame to frame the recursion's rounding would grow (the
         scale's variance is ~1e-6 of p's and the keypoint row couples them), so it only
-        carries each frame over the window, from an exact start. `P_pred`: the newest
-        frame's predicted covariance F P F^T + Q (that of the prior GTSAM's gains come from).
+        carries each frame over the window, from an exact start.
 
         The readings (those of finite variance) are applied together, as one block: with
         their rows H (r x d), S = H P^- H^T + diag(R) = L L^T and G = C H^T (every frame's
         cross covariance stacked, n d x r), B = G L^-T removes B B^T from P_{j|k} and
         B L^-1 H P^- from C_j: equal to applying them one after the other (their errors are
-        independent), in a dozen numpy calls for the whole window, not a dozen per reading."""
+        independent), in a dozen numpy calls for the whole window, not a dozen per reading.
+        Where rounding leaves S not positive definite (two nearly collinear rows, P^- far
+        above R), they are applied one after the other, each with S = h P^- h + R > 0."""
         Ps = self.smoothed
         n, d, _ = Ps.shape
-        Cs = self.cross.reshape(n * d, d) @ step.F.T  # Cov(x_j, x_{k+1}) = C_j F^T, stacked
+        F = step.F
+        Cs = self.cross.reshape(n * d, d) @ F.T  # Cov(x_j, x_{k+1}) = C_j F^T, stacked
         used = [(h, R) for h, R in rows if math.isfinite(R)]
         if used:
+            P_pred = F @ Ps[-1] @ F.T + step.Q
             H = np.array([h for h, _ in used])  # (r, d)
             HP = H @ P_pred  # (r, d): H P^-
             L_inv = _inverse_cholesky((HP @ H.T).tolist(), [R for _, R in used])
-            B = (Cs @ H.T) @ L_inv.T  # (n d, r)
-            Cs = Cs - B @ (L_inv @ HP)
-            B3 = B.reshape(n, d, len(used))
-            Ps = Ps - B3 @ B3.transpose(0, 2, 1)
+            if L_inv is not None:
+                Cs, Ps = _remove(Cs, Ps, H, HP, L_inv)
+            else:
+                for h, R in used:
+                    H1 = h[None, :]
+                    HP1 = H1 @ P_pred
+                    S = float(HP1[0] @ h) + R
+                    Cs, Ps = _remove(Cs, Ps, H1, HP1, np.array([[1.0 / math.sqrt(S)]]))
+                    P_pred = P_pred - HP1.T @ HP1 / S
         self.smoothed = np.concatenate((Ps[popped:], P_online[None]))
         self.cross = np.concatenate((Cs.reshape(n, d, d)[popped:], P_online[None]))
 
 
-def _inverse_cholesky(HPH: list[list[float]], R: list[float]) -> Matrix:
-    """L^-1 for S = H P H^T + diag(R) = L L^T (one or two readings written out)."""
+def _remove(Cs: Matrix, Ps: Matrix, H: Matrix, HP: Matrix, L_inv: Matrix) -> tuple[Matrix, Matrix]:
+    """The readings of rows `H` (with `HP` = H P^- and `L_inv` = L^-1, S = L L^T) taken out
+    of the stacked cross covariances `Cs` (n d x d) and the smoothed covariances `Ps`
+    (n, d, d)."""
+    B = (Cs @ H.T) @ L_inv.T  # (n d, r)
+    B3 = B.reshape(Ps.shape[0], Ps.shape[1], H.shape[0])
+    return Cs - B @ (L_inv @ HP), Ps - B3 @ B3.transpose(0, 2, 1)
+
+
+def _inverse_cholesky(HPH: list[list[float]], R: list[float]) -> Matrix | None:
+    """L^-1 for S = H P H^T + diag(R) = L L^T (one or two readings written out); None where
+    rounding leaves S not positive definite. With two rows, L22^2 is the second reading's
+    variance after the first, at least its R: below that, the subtraction has cancelled."""
     r = len(R)
     if r == 1:
         return np.array([[1.0 / math.sqrt(HPH[0][0] + R[0])]])
     if r == 2:
         l11 = math.sqrt(HPH[0][0] + R[0])
         l21 = HPH[1][0] / l11
-        l22 = math.sqrt(HPH[1][1] + R[1] - l21 * l21)
+        l22_sq = HPH[1][1] + R[1] - l21 * l21
+        if not l22_sq >= R[1]:
+            return None
+        l22 = math.sqrt(l22_sq)
         return np.array([[1.0 / l11, 0.0], [-l21 / (l11 * l22), 1.0 / l22]])
-    S = np.array(HPH) + np.diag(R)
-    return np.asarray(np.linalg.inv(np.linalg.cholesky(S)), dtype=np.float64)
+    try:
+        L = np.linalg.cholesky(np.array(HPH) + np.diag(R))
+    except np.linalg.LinAlgError:
+        return None
+    return np.asarray(np.linalg.inv(L), dtype=np.float64)

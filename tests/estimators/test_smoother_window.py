@@ -14,7 +14,7 @@ from gtsam.symbol_shorthand import X
 
 from estimators.config import EstimatorConfig, ScaleConfig, SmootherConfig
 from estimators.records import Measurement
-from estimators.smoother import FixedLagSmoother
+from estimators.smoother import FixedLagSmoother, window
 from estimators.smoother.solver import estimate_vectors
 from estimators.smoother.window import WindowCovariances
 from estimators.state import Step
@@ -66,7 +66,7 @@ def test_block_update_equals_readings_one_at_a_time(n_rows: int, popped: int) ->
     rows.insert(len(rows) // 2, (rng.normal(size=d), math.inf))  # a Tukey weight of 0
     expected_P, expected_C = sequential(covariances.smoothed, covariances.cross, step, rows, P_pred)
     P_online = random_spd(rng, d)
-    covariances.advance(step, rows, P_pred, P_online, popped)
+    covariances.advance(step, rows, P_online, popped)
     assert covariances.smoothed.shape == (n - popped + 1, d, d)
     np.testing.assert_allclose(covariances.smoothed[:-1], expected_P[popped:], rtol=0, atol=1e-12)
     np.testing.assert_allclose(covariances.cross[:-1], expected_C[popped:], rtol=0, atol=1e-12)
@@ -113,3 +113,50 @@ def test_both_ways_of_reading_the_estimates_agree() -> None:
             assert vector.dtype == np.float64 and vector.shape == (3,)
             np.testing.assert_array_equal(vector, want)
     assert float(expected[0][0]) == pytest.approx(4.18, abs=0.1)  # p near the last truth 4.18 m
+
+
+def test_collinear_readings_on_a_wide_prior_fall_back_to_one_at_a_time() -> None:
+    # Without the scale the depth and the keypoint rows are both e_p: with P^- 2e8 m^2 and
+    # R 1e-8 m^2 the block's L22^2 = S11 - S01^2 / S00 cancels to 0 or below (it is R1 + the
+    # second reading's variance after the first, at least R1), which raised
+    # ZeroDivisionError; the readings then go one after the other.
+    d = 3
+    P = np.diag([2e8, 1.0, 1e-6])
+    covariances = WindowCovariances(d)
+    covariances.start(P)
+    step = Step(F=np.eye(d), Q=np.zeros((d, d)), u=np.zeros(d))
+    unit = np.array([1.0, 0.0, 0.0])
+    rows = [(unit, 1e-8), (unit, 1e-8)]
+    H = np.array([unit, unit])
+    HP = H @ P
+    assert window._inverse_cholesky((HP @ H.T).tolist(), [1e-8, 1e-8]) is None
+    expected_P, expected_C = sequential(covariances.smoothed, covariances.cross, step, rows, P)
+    covariances.advance(step, rows, np.eye(d), 0)
+    np.testing.assert_allclose(covariances.smoothed[0], expected_P[0], rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(covariances.cross[0], expected_C[0], rtol=1e-9, atol=1e-15)
+    # Finite, and at most R / 2 (the subtraction rounds 2e8 - 2e8 (1 - 5e-17) to 0 here: an
+    # unusable smoothed state, which `_solve` then does not report).
+    assert np.isfinite(covariances.smoothed).all()
+    assert abs(covariances.smoothed[0][0, 0]) <= 0.5e-8
+
+
+def test_the_smoother_takes_collinear_readings_after_a_wide_first_frame() -> None:
+    # The hostile stream that crashed `update`: a first keypoint of sigma 12663.8 m (inside
+    # the guard's bounds), then depth and keypoint agreeing to 0.1 mm.
+    smoother = FixedLagSmoother(EstimatorConfig(scale=ScaleConfig(enabled=False)))
+    smoother.update(Measurement(t_ns=0, keypoint_m=5.0, keypoint_sigma_m=12663.801734674022))
+    for k in range(1, 40):
+        est = smoother.update(
+            Measurement(
+                t_ns=k * 33_333_333,
+                depth_m=5.0,
+                depth_sigma_m=1e-4,
+                keypoint_m=5.0,
+                keypoint_sigma_m=1e-4,
+            )
+        )
+        assert est.initialized and est.depth_used and est.keypoint_used
+        assert est.distance_m == pytest.approx(5.0, abs=1e-3)
+        assert math.isfinite(est.variance_m2) and est.variance_m2 > 0.0
+    assert est.smoothed is not None and est.smoothed.variance_m2 > 0.0
+    assert smoother.stats.solver_recoveries == 0
