@@ -137,7 +137,8 @@ class WindowCovariances:
         B L^-1 H P^- from C_j: equal to applying them one after the other (their errors are
         independent), in a dozen numpy calls for the whole window, not a dozen per reading.
         Where rounding leaves S not positive definite (two nearly collinear rows, P^- far
-        above R), they are applied one after the other, each with S = h P^- h + R > 0."""
+        above R), or with more than two readings, they are applied one after the other, each
+        with S = h P^- h + R > 0."""
         Ps = self.smoothed
         n, d, _ = Ps.shape
         F = step.F
@@ -171,9 +172,11 @@ def _remove(Cs: Matrix, Ps: Matrix, H: Matrix, HP: Matrix, L_inv: Matrix) -> tup
 
 
 def _inverse_cholesky(HPH: list[list[float]], R: list[float]) -> Matrix | None:
-    """L^-1 for S = H P H^T + diag(R) = L L^T (one or two readings written out); None where
-    rounding leaves S not positive definite. With two rows, L22^2 is the second reading's
-    variance after the first, at least its R: below that, the subtraction has cancelled."""
+    """L^-1 for S = H P H^T + diag(R) = L L^T for one or two readings (a frame has at most
+    a depth and a keypoint); None where rounding leaves S not positive definite, and for
+    more readings (the caller then applies them one at a time). With two rows, L22^2 is the
+    second reading's variance after the first, at least its R: below that, the subtraction
+    has cancelled."""
     r = len(R)
     if r == 1:
         return np.array([[1.0 / math.sqrt(HPH[0][0] + R[0])]])
@@ -185,8 +188,4 @@ def _inverse_cholesky(HPH: list[list[float]], R: list[float]) -> Matrix | None:
             return None
         l22 = math.sqrt(l22_sq)
         return np.array([[1.0 / l11, 0.0], [-l21 / (l11 * l22), 1.0 / l22]])
-    try:
-        L = np.linalg.cholesky(np.array(HPH) + np.diag(R))
-    except np.linalg.LinAlgError:
-        return None
-    return np.asarray(np.linalg.inv(L), dtype=np.float64)
+    return None
