@@ -316,6 +316,9 @@ class MeasurementGuard:
         # The overshoot's sigma per metre this frame's readings were given (the learnt one
         # with `depth_noise.overshoot_learn_s`): the consider analysis takes the same.
         self.overshoot_sigma_per_m = config.depth_noise.overshoot_sigma_per_m
+        # The overshoot's sigma per metre this frame's depth reading was given: the one
+        # above, or its band's (`depth_noise.overshoot_learn_bands_weights`).
+        self.depth_overshoot_sigma_per_m = self.overshoot_sigma_per_m
         self.edge = EdgeEvidence(config.depth_noise)
         # The lasting extra sigma this frame's depth was given near a side of the image
         # (`depth_noise.edge_band_fraction`): the consider analysis carries it as wavy.
@@ -359,7 +362,8 @@ class MeasurementGuard:
         `scale.enabled`, None for the fixed-scale model (keypoint = distance)."""
         cfg = self.config
         measurement = self.plausible(measurement)
-        per_m = self.overshoot_sigma_per_m = self.overshoot.sigma_per_m
+        self.overshoot_sigma_per_m = self.overshoot.sigma_per_m
+        self.depth_overshoot_sigma_per_m = self.overshoot_sigma_per_m
         noise = cfg.depth_noise
         self.untaught_overshoot_sigma_per_m = (
             noise.overshoot_untaught_sigma_per_m
@@ -395,7 +399,10 @@ class MeasurementGuard:
             else:
                 # The unknown overshoot past 4 m, added to a sigma already found plausible;
                 # with `depth_bias` the state carries it and the reading keeps its own sigma.
-                check_d_sigma = with_overshoot_sigma_m(cfg.depth_noise, depth_m, d_sigma, per_m)
+                per_m = self.depth_overshoot_sigma_per_m = self.overshoot.weight_sigma_per_m(
+                    depth_m - noise.overshoot_start_m
+                )
+                check_d_sigma = with_overshoot_sigma_m(noise, depth_m, d_sigma, per_m)
                 if not cfg.depth_bias.enabled:
                     d_sigma = check_d_sigma
                 if edge_sigma > 0:
@@ -510,7 +517,7 @@ class MeasurementGuard:
         cfg = self.config
         past = depth_m - cfg.depth_noise.overshoot_start_m
         total_var = check_sigma_m * check_sigma_m
-        overshoot_var = (self.overshoot_sigma_per_m * past) ** 2 if past > 0 else 0.0
+        overshoot_var = (self.depth_overshoot_sigma_per_m * past) ** 2 if past > 0 else 0.0
         edge_var = self.edge_sigma_m * self.edge_sigma_m
         keypoint_var = keypoint_sigma_m * keypoint_sigma_m
         if keypoint_scale is None:
@@ -551,9 +558,8 @@ class MeasurementGuard:
         if alt_sigma is None:
             return depth_m, sigma_m, check_sigma_m
         t_ns = measurement.t_ns
-        alt_check = with_overshoot_sigma_m(
-            cfg.depth_noise, alt_m, alt_sigma, self.overshoot_sigma_per_m
-        )
+        alt_per_m = self.overshoot.weight_sigma_per_m(alt_m - cfg.depth_noise.overshoot_start_m)
+        alt_check = with_overshoot_sigma_m(cfg.depth_noise, alt_m, alt_sigma, alt_per_m)
         if self.edge_sigma_m > 0:
             alt_check = math.hypot(alt_check, self.edge_sigma_m)
             alt_sigma = math.hypot(alt_sigma, self.edge_sigma_m)
@@ -570,6 +576,7 @@ class MeasurementGuard:
         elif vouched:
             return depth_m, sigma_m, check_sigma_m
         self.stats.depth_second_surface += 1
+        self.depth_overshoot_sigma_per_m = alt_per_m
         return alt_m, alt_sigma if cfg.depth_bias.enabled else alt_check, alt_check
 
     def _derivative_rejected(self, t_ns: int, keypoint_m: float, sigma_m: float) -> bool:

@@ -104,8 +104,8 @@ class DepthNoiseConfig:
         overshoot (the consider analysis) fitted on its own in each band of this width
         (m) past the start, each band's prior weighing as `overshoot_learn_s` seconds of
         readings at its centre, with no floor; the readings' weights and the keypoint
-        check keep the one slope with its floor. The overshoot's shape is not known: a
-        slope fitted at 5 m does not hold at 9 m.
+        check keep the one slope with its floor (unless `overshoot_learn_bands_weights`).
+        The overshoot's shape is not known: a slope fitted at 5 m does not hold at 9 m.
     overshoot_learn_bands_grow (false): with `overshoot_learn_bands_m`, no band's sigma
         below a nearer band's fit: the overshoot per metre past the start grows with range
         (the paper: its error "increases exponentially"; every convex shape), so what a
@@ -114,6 +114,10 @@ class DepthNoiseConfig:
         every band with readings; "seen", only one whose readings weigh at least as much
         as its prior (a band that has seen little stands at its prior, and a prior wider
         than the readings' floor would otherwise bound every band beyond it).
+    overshoot_learn_bands_weights (false): with `overshoot_learn_bands_m`, a depth
+        reading's sigma (its weight, and the keypoint check's sigma for it) takes the
+        overshoot per metre of its own band, max(floor, the band's fit), in place of the one
+        slope; the consider analysis takes the same share out as the shared error.
     edge_band_fraction (0: off): the share of the image's width, on each side, within
         which the depth's lasting error grows towards the side by a sigma learnt from the
         depth's disagreement with the (calibrated) keypoint (`estimators.edge`; needs
@@ -153,6 +157,7 @@ class DepthNoiseConfig:
     overshoot_learn_bands_m: float = bounded(0.0, ge=0, le=100)
     overshoot_learn_bands_grow: bool = False
     overshoot_learn_bands_grow_from: Literal["any", "seen"] = "any"
+    overshoot_learn_bands_weights: bool = False
     edge_band_fraction: float = bounded(0.0, ge=0, lt=0.5)
     edge_learn_s: float = bounded(1.0, gt=0, le=3600)
     edge_prior_m: float = bounded(0.0, ge=0, le=10)
@@ -181,6 +186,10 @@ class DepthNoiseConfig:
         if self.overshoot_learn_bands_grow_from != "any" and not self.overshoot_learn_bands_grow:
             raise ValueError(
                 "depth_noise.overshoot_learn_bands_grow_from needs overshoot_learn_bands_grow"
+            )
+        if self.overshoot_learn_bands_weights and not bands > 0:
+            raise ValueError(
+                "depth_noise.overshoot_learn_bands_weights needs overshoot_learn_bands_m > 0"
             )
         if learn > 0 and not self.overshoot_sigma_per_m > 0:
             raise ValueError(

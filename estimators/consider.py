@@ -136,6 +136,8 @@ class ConsiderCovariance:
         # the overshoot yet (`depth_noise.overshoot_untaught_sigma_per_m`), set by the
         # estimator from its guard; a reading's b column is scaled to at least it.
         self.untaught_sigma_per_m = 0.0
+        # The overshoot sigma per metre this frame's depth reading was given (`set_frame`).
+        self.depth_sigma_per_m: float | None = None
 
     @property
     def active(self) -> bool:
@@ -169,14 +171,21 @@ class ConsiderCovariance:
         self._C = C
 
     def set_frame(
-        self, edge_sigma_m: float, untaught_sigma_per_m: float, overshoot_sigma_per_m: float
+        self,
+        edge_sigma_m: float,
+        untaught_sigma_per_m: float,
+        overshoot_sigma_per_m: float,
+        depth_sigma_per_m: float | None = None,
     ) -> None:
         """This frame's readings as the estimator's guard gave them: the extra depth sigma
-        near a side (m), the overshoot's floor while the scale is untaught and its learnt
-        sigma (m/m; `set_overshoot_sigma`)."""
+        near a side (m), the overshoot's floor while the scale is untaught, its learnt
+        sigma (m/m; `set_overshoot_sigma`) and the overshoot sigma per metre the depth
+        reading was given (m/m; None: the learnt one), whose share of the reading's
+        variance is shared, not white (`depth_white_variance`)."""
         self.edge_sigma_m = edge_sigma_m
         self.untaught_sigma_per_m = untaught_sigma_per_m
         self.set_overshoot_sigma(overshoot_sigma_per_m)
+        self.depth_sigma_per_m = depth_sigma_per_m
 
     def set_overshoot_sigma(self, sigma_per_m: float) -> None:
         """b's sigma is now `sigma_per_m` (learnt, `estimators.overshoot`), as if it had been
@@ -468,9 +477,13 @@ class ConsiderCovariance:
         overshoot's, and the wavy error's `wavy_sigma_m`) taken out in the same proportion."""
         shared_var = wavy_sigma_m * wavy_sigma_m
         if self.sigmas[OVERSHOOT] > 0 and not config.depth_bias.enabled:
-            # b's sigma now (the learnt one, which the reading's sigma was given too).
+            # The overshoot's share the reading's sigma was given: b's sigma now (the
+            # learnt one), or its band's (`set_frame`).
+            per_m = self.depth_sigma_per_m
+            if per_m is None:
+                per_m = self.sigmas[OVERSHOOT]
             past = max(depth_m - config.depth_noise.overshoot_start_m, 0.0)
-            shared_var += (self.sigmas[OVERSHOOT] * past) ** 2
+            shared_var += (per_m * past) ** 2
         if shared_var <= 0.0:
             return R_filter
         total = sigma_m * sigma_m

@@ -278,7 +278,10 @@ class PaperEkf:
         readings = self._guard.readings(measurement, keypoint_scale)
         guard = self._guard
         self._consider.set_frame(
-            guard.edge_sigma_m, guard.untaught_overshoot_sigma_per_m, guard.overshoot_sigma_per_m
+            guard.edge_sigma_m,
+            guard.untaught_overshoot_sigma_per_m,
+            guard.overshoot_sigma_per_m,
+            guard.depth_overshoot_sigma_per_m,
         )
         travel_m = 0.0 if self._ego is None else self._ego.displacement_m(measurement, dt_s)
         if readings.depth_m is not None or readings.keypoint_m is not None:

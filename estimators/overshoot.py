@@ -74,6 +74,7 @@ class OvershootEvidence:
             "fixed": config.overshoot_learn_floor_per_m,
         }[config.overshoot_learn_floor]
         self._floor_var = floor * floor
+        self._band_weights = self.band_m > 0 and config.overshoot_learn_bands_weights
 
     def _band_prior(self, index: int) -> list[float]:
         if self._informed:
@@ -104,6 +105,15 @@ class OvershootEvidence:
         bands beyond it: any band with readings, or with `overshoot_learn_bands_grow_from:
         seen` one whose readings weigh at least as much as its prior."""
         return not self._grow_seen or den >= 2.0 * self._band_prior(index)[1]
+
+    def weight_sigma_per_m(self, past_m: float) -> float:
+        """The overshoot's sigma per metre a depth reading `past_m` past the start is
+        weighed with (m/m): `sigma_per_m`, or with `overshoot_learn_bands_weights` its own
+        band's fit (`band_sigma_per_m`, the grow rule included) with `sigma_per_m`'s floor."""
+        if not self._band_weights or not past_m > 0:
+            return self.sigma_per_m
+        band = self.band_sigma_per_m(past_m)
+        return math.sqrt(max(self._floor_var, band * band))
 
     @property
     def sigma_per_m(self) -> float:

@@ -312,7 +312,10 @@ class FixedLagSmoother:
         readings = self._guard.readings(measurement, keypoint_scale)
         guard = self._guard
         self._consider.set_frame(
-            guard.edge_sigma_m, guard.untaught_overshoot_sigma_per_m, guard.overshoot_sigma_per_m
+            guard.edge_sigma_m,
+            guard.untaught_overshoot_sigma_per_m,
+            guard.overshoot_sigma_per_m,
+            guard.depth_overshoot_sigma_per_m,
         )
         ego = self._ego
         self._travel_m = 0.0 if ego is None else ego.displacement_m(measurement, dt_s)

@@ -19,6 +19,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
+from estimators.base import EstimatorStats, MeasurementGuard
 from estimators.config import (
     ConsiderConfig,
     DepthBiasConfig,
@@ -29,6 +30,7 @@ from estimators.config import (
     ScaleConfig,
 )
 from estimators.consider import ConsiderCovariance
+from estimators.noise import depth_sigma_m
 from estimators.overshoot import OvershootEvidence
 from estimators.records import Measurement
 from estimators.registry import create
@@ -177,6 +179,69 @@ def test_a_band_grows_from_the_nearer_bands_fit() -> None:
     assert alone.band_sigma_per_m(4.0) == pytest.approx(PRIOR * math.sqrt(w2 / (w2 + 256)))
 
 
+def test_the_weights_take_their_bands_overshoot() -> None:
+    """`overshoot_learn_bands_weights`: the frames of `test_the_variance_band_fit_by_hand`
+    (0.6 m long at x = 2, band 1) give a reading in band 1 and beyond (the grow rule) band
+    1's fit, 0.2019, not the one slope's 0.1523; band 0 keeps the prior, which stays the
+    floor where a band sees the sensors agree. Off, every reading takes the one slope."""
+    noise = replace(_noise(), overshoot_learn_bands_m=1.5, overshoot_learn_bands_grow=True)
+    weighed = OvershootEvidence(replace(noise, overshoot_learn_bands_weights=True))
+    one_slope = OvershootEvidence(noise)
+    for evidence in (weighed, one_slope):
+        _second_of(evidence, 6.6, 6.0)
+    slope = math.sqrt((81 * PRIOR**2 + 4 * 0.36) / (81 + 16))
+    assert BAND1_LONG == pytest.approx(0.2019, abs=5e-5)
+    assert slope == pytest.approx(0.1523, abs=5e-5)
+    for past in (2.9, 4.0, 9.0):
+        assert weighed.weight_sigma_per_m(past) == pytest.approx(BAND1_LONG, rel=1e-12)
+        assert one_slope.weight_sigma_per_m(past) == pytest.approx(slope, rel=1e-12)
+    assert weighed.weight_sigma_per_m(1.4) == pytest.approx(PRIOR, rel=1e-12)
+    assert weighed.weight_sigma_per_m(-1.0) == weighed.sigma_per_m  # within the start
+    agreeing = OvershootEvidence(replace(noise, overshoot_learn_bands_weights=True))
+    _second_of(agreeing, 6.0, 6.0)
+    assert agreeing.band_sigma_per_m(2.0) < PRIOR
+    assert agreeing.weight_sigma_per_m(2.0) == PRIOR
+
+
+def test_a_depth_reading_is_weighed_with_its_bands_overshoot() -> None:
+    """The guard gives a depth reading 8.5 m long by 1.5 m at x = 4.5 (band 3) after 1 s of
+    band 1's 0.6 m at x = 2: its sigma is the sensor's with band 1's fit (the grow rule)
+    times 4.5 m in quadrature, and the consider analysis takes that share out as shared."""
+    base = EstimatorConfig(
+        depth_noise=replace(_noise(), overshoot_learn_bands_m=1.5, overshoot_learn_bands_grow=True),
+        keypoint_check=KeypointCheckConfig(enabled=False),
+        scale=ScaleConfig(enabled=False),
+        consider=ConsiderConfig(enabled=True),
+        ekf=EkfConfig(variant="keypoint_measurement"),
+    )
+    weighed = replace(
+        base, depth_noise=replace(base.depth_noise, overshoot_learn_bands_weights=True)
+    )
+    sigmas = []
+    for config in (base, weighed):
+        guard = MeasurementGuard(config, EstimatorStats())
+        for k in range(31):
+            t_ns = round(k / 30 * 1e9)
+            guard.admit(t_ns)
+            last = guard.readings(Measurement(t_ns=t_ns, depth_m=6.6, keypoint_m=6.0))
+        guard.admit(round(31 / 30 * 1e9))
+        band = guard.overshoot.band_sigma_per_m(4.5)
+        slope = guard.overshoot.sigma_per_m
+        r = guard.readings(Measurement(t_ns=round(31 / 30 * 1e9), depth_m=8.5, keypoint_m=8.4))
+        assert r.depth_sigma_m is not None and last.depth_sigma_m is not None
+        sensor = depth_sigma_m(config.depth_noise, 8.5, None)
+        per_m = band if config is weighed else slope
+        assert guard.depth_overshoot_sigma_per_m == per_m
+        assert r.depth_sigma_m == pytest.approx(math.hypot(sensor, per_m * 4.5), rel=1e-12)
+        consider = ConsiderCovariance(4, (0.0, PRIOR, 0.0))
+        consider.set_frame(0.0, 0.0, slope, guard.depth_overshoot_sigma_per_m)
+        white = consider.depth_white_variance(config, 8.5, r.depth_sigma_m, 1.0)
+        assert white == pytest.approx(sensor**2 / r.depth_sigma_m**2, rel=1e-12)
+        sigmas.append(r.depth_sigma_m)
+    assert band > slope > PRIOR
+    assert sigmas[1] > sigmas[0]
+
+
 def test_only_a_band_that_has_seen_enough_bounds_the_farther_ones() -> None:
     """`overshoot_learn_bands_grow_from: seen`: band 1's 1 s of readings at x = 2 weigh 16
     against its prior's W1 = 25.63, short of the prior (16 < 25.63): band 2 keeps its own
@@ -280,6 +345,15 @@ def test_the_config_refuses_what_cannot_work() -> None:
     ):
         DepthNoiseConfig(
             overshoot_sigma_per_m=0.1, overshoot_learn_s=1.0, overshoot_learn_bands_grow=True
+        )
+    with pytest.raises(
+        ValueError,
+        match=re.escape(
+            "depth_noise.overshoot_learn_bands_weights needs overshoot_learn_bands_m > 0"
+        ),
+    ):
+        DepthNoiseConfig(
+            overshoot_sigma_per_m=0.1, overshoot_learn_s=1.0, overshoot_learn_bands_weights=True
         )
     with pytest.raises(
         ValueError,
