@@ -125,6 +125,9 @@ class EstimatorStats:
     keypoint_derivative_rejected: int = 0  # keypoints dropped by `keypoint_derivative`
     depth_second_surface: int = 0  # frames whose depth came from `Measurement.depth_alt_m`
     gate_recoveries: int = 0  # lock-outs ended by the gate's recovery (`gate.recover`)
+    # runs of rejections that began with a jump away from an established depth track, whose
+    # recovery was refused (`gate.recover_max_rate_mps`)
+    gate_recoveries_refused: int = 0
     jump_restarts: int = 0  # tracks started anew on a jump of both sensors (`gate.restart_after`)
     smoothed_skipped: int = 0  # smoother frames never reported as smoothed (see above)
     incredible_states: int = 0  # tracks forgotten for a state that left `credible`

@@ -46,6 +46,11 @@ class GateConfig:
         with each other (every one within `recover_tolerance_sigma` innovation sigmas of
         the straight line fitted through them), the gate accepts again and keeps accepting
         readings on that line until the inner gate accepts one of its own.
+    recover_max_rate_mps (0: off): with `recover`, a run of rejections whose first reading
+        lies farther from the last accepted reading than `recover_tolerance_sigma`
+        innovation sigmas plus this speed (m/s) times the time between them, that reading
+        closing at least `recover_after` accepted in a row, starts no recovery (a background
+        the line sees is not a lost track; `stats.gate_recoveries_refused`).
     restart_after: beyond the paper (0: off): after this many frames in a row whose depth
         the gate rejected while the keypoint agrees with that depth and not with the
         prediction (both within / beyond sqrt(`chi2_threshold`) combined sigmas), the
@@ -59,6 +64,7 @@ class GateConfig:
     recover: bool = False
     recover_after: int = bounded(10, ge=3, le=100_000)  # frames: 1/3 s at 30 Hz
     recover_tolerance_sigma: float = bounded(3.0, gt=0, le=1e3)
+    recover_max_rate_mps: float = bounded(0.0, ge=0, le=1e3)
     restart_after: int = bounded(0, ge=0, le=100_000)  # frames; 0: off
 
     def __post_init__(self) -> None:

@@ -136,6 +136,15 @@ class LockoutRecovery:
     The inner gate sees every reading, so its own state is kept. sqrt(S) >= the reading's
     own sigma, so the test is no tighter than the sensor noise; the run length carries the
     evidence.
+
+    With `max_rate_mps` > 0 the `after` rejected readings must also continue the last
+    accepted one: the oldest of them within `tolerance_sigma` sqrt(S) plus `max_rate_mps`
+    times the time between them of it, once the gate has accepted at least `after` readings
+    since its reset (an established track; after a bad first frame the recovery stays as it
+    was). A lock-out leaves an estimate that drifted off a depth track it had followed, so
+    its rejected readings continue the accepted ones; a background the line sees for a
+    second jumps away from them (counted once a run in `refused`, and in
+    `stats.gate_recoveries_refused`).
     """
 
     def __init__(
@@ -144,6 +153,7 @@ class LockoutRecovery:
         after: int,
         tolerance_sigma: float,
         stats: EstimatorStats | None = None,
+        max_rate_mps: float = 0.0,
     ) -> None:
         if isinstance(after, bool) or after < 3:
             raise ValueError(f"recover_after must be an integer >= 3, got {after}")
@@ -153,7 +163,14 @@ class LockoutRecovery:
         self.after = after
         self.tolerance_sigma = tolerance_sigma
         self.stats = stats
+        if not (math.isfinite(max_rate_mps) and max_rate_mps >= 0):
+            raise ValueError(f"recover_max_rate_mps must be a number >= 0, got {max_rate_mps}")
+        self.max_rate_mps = max_rate_mps
         self.recoveries = 0
+        self.refused = 0  # runs that jumped away and would otherwise have recovered
+        self._accepted = 0  # readings accepted since the reset
+        self._last: tuple[int, float] | None = None  # the last accepted (t_ns, depth_m)
+        self._refused_run = False  # the current run of rejections is counted in `refused`
         self._rejected: deque[_Sample] = deque(maxlen=after)
         self._track: deque[_Sample] | None = None  # re-anchoring: the readings on the line
         self._settled = 0  # re-anchoring: consecutive readings the inner gate accepted
@@ -166,8 +183,27 @@ class LockoutRecovery:
     def accept(
         self, t_ns: int, depth_m: float, innovation_m: float, innovation_variance_m2: float
     ) -> bool:
-        inner_ok = self.inner.accept(t_ns, depth_m, innovation_m, innovation_variance_m2)
         sample = (t_ns, depth_m, innovation_variance_m2)
+        accepted = self._accept(sample, innovation_m)
+        if accepted:
+            self._accepted += 1
+            self._last = (t_ns, depth_m)
+            self._refused_run = False
+        return accepted
+
+    def _jumped(self) -> bool:
+        """Whether the rejected readings jumped away from the established track before
+        them (the class docstring)."""
+        if not self.max_rate_mps > 0 or self._last is None or self._accepted < self.after:
+            return False
+        t_ns, depth_m, S = self._rejected[0]
+        t_last, d_last = self._last
+        allowed = self.tolerance_sigma * math.sqrt(S) + self.max_rate_mps * (t_ns - t_last) * 1e-9
+        return abs(depth_m - d_last) > allowed
+
+    def _accept(self, sample: _Sample, innovation_m: float) -> bool:
+        t_ns, depth_m, innovation_variance_m2 = sample
+        inner_ok = self.inner.accept(t_ns, depth_m, innovation_m, innovation_variance_m2)
         track = self._track
         if track is not None:
             on_line = _on_line(track, sample, self.tolerance_sigma)
@@ -192,6 +228,13 @@ class LockoutRecovery:
         full = len(self._rejected) == self.after
         if not (full and _consistent(self._rejected, self.tolerance_sigma)):
             return False
+        if self._jumped():
+            if not self._refused_run:
+                self._refused_run = True
+                self.refused += 1
+                if self.stats is not None:
+                    self.stats.gate_recoveries_refused += 1
+            return False
         self.recoveries += 1
         if self.stats is not None:
             self.stats.gate_recoveries += 1
@@ -205,6 +248,9 @@ class LockoutRecovery:
         self._rejected.clear()
         self._track = None
         self._settled = 0
+        self._accepted = 0
+        self._last = None
+        self._refused_run = False
 
 
 def _line_fit(samples: Iterable[_Sample], t0_ns: int) -> tuple[float, float]:
@@ -310,7 +356,11 @@ def make_gate(config: GateConfig, stats: EstimatorStats | None = None) -> Gate:
         gate: Gate = ChiSquareGate(config.chi2_threshold)
         if config.recover:
             gate = LockoutRecovery(
-                gate, config.recover_after, config.recover_tolerance_sigma, stats
+                gate,
+                config.recover_after,
+                config.recover_tolerance_sigma,
+                stats,
+                config.recover_max_rate_mps,
             )
         return gate
     if config.kind == "none":

@@ -521,6 +521,54 @@ def test_recovery_rejects_bad_arguments() -> None:
     message = "recover_tolerance_sigma must be positive, got -1.0"
     with pytest.raises(ValueError, match=re.escape(message)):
         LockoutRecovery(ChiSquareGate(9.0), after=3, tolerance_sigma=-1.0)
+    message = "recover_max_rate_mps must be a number >= 0, got -1.0"
+    with pytest.raises(ValueError, match=re.escape(message)):
+        LockoutRecovery(ChiSquareGate(9.0), after=3, tolerance_sigma=1.0, max_rate_mps=-1.0)
+
+
+def rate_limited(stats: EstimatorStats | None = None) -> LockoutRecovery:
+    # As `recovering`, and a run must continue the last accepted reading at 6 m/s.
+    return LockoutRecovery(ChiSquareGate(9.0), 3, 1.0, stats, max_rate_mps=6.0)
+
+
+def test_a_run_that_jumped_away_from_a_track_starts_no_recovery() -> None:
+    """Three readings accepted at 5.0 m (frames 0-2: a track), then the line reads 9.0 m.
+    The oldest of the last three rejected readings must lie within 0.1 m (one sigma) plus 6
+    m/s times its age past frame 2 of 5.0: at frame k it is frame k - 2, so 4.0 m is allowed
+    once 0.1 + 0.6 (k - 4) >= 4.0, at frame 11 (0.9 s after the jump); without the limit
+    the third rejection, frame 5, recovers."""
+    stats = EstimatorStats()
+    limited, plain = rate_limited(stats), recovering()
+    for gate in (limited, plain):
+        assert [feed(gate, k, 5.0, ACCEPT) for k in range(3)] == [True] * 3
+    assert [feed(limited, k, 9.0, REJECT) for k in range(3, 12)] == [False] * 8 + [True]
+    assert [feed(plain, k, 9.0, REJECT) for k in range(3, 6)] == [False, False, True]
+    assert (limited.refused, stats.gate_recoveries_refused, limited.recoveries) == (1, 1, 1)
+    assert plain.refused == 0
+
+
+def test_a_run_that_continues_the_track_still_recovers() -> None:
+    """The estimate drifted off the readings it had accepted (the lock-out the recovery is
+    for): the rejected readings continue at 5.0 m, and the third recovers as without the
+    limit; so does a jump before any track (one reading accepted: a bad first frame)."""
+    drifted = rate_limited()
+    for k in range(3):
+        feed(drifted, k, 5.0, ACCEPT)
+    assert [feed(drifted, k, 5.0 + 0.1 * (k - 2), REJECT) for k in range(3, 6)] == [
+        False,
+        False,
+        True,
+    ]
+    early = rate_limited()
+    assert feed(early, 0, 5.0, ACCEPT)
+    assert [feed(early, k, 9.0, REJECT) for k in range(1, 4)] == [False, False, True]
+    assert drifted.refused == early.refused == 0
+    # A reset forgets the track: a jump after it recovers.
+    limited = rate_limited()
+    for k in range(3):
+        feed(limited, k, 5.0, ACCEPT)
+    limited.reset()
+    assert [feed(limited, k, 9.0, REJECT) for k in range(3, 6)] == [False, False, True]
 
 
 gate_stream = st.lists(
@@ -531,13 +579,15 @@ gate_stream = st.lists(
 
 
 @settings(max_examples=200, deadline=None)
-@given(gate_stream, st.integers(3, 8))
+@given(gate_stream, st.integers(3, 8), st.sampled_from([0.0, 6.0]))
 def test_recovery_only_adds_acceptances_after_a_run_of_rejections(
-    stream: list[tuple[float, float, float]], after: int
+    stream: list[tuple[float, float, float]], after: int, max_rate_mps: float
 ) -> None:
     """Whatever the stream: the wrapper accepts everything the inner gate accepts, and it
-    accepts anything else only after `after` consecutive inner rejections."""
-    inner, wrapped = ChiSquareGate(9.0), LockoutRecovery(ChiSquareGate(9.0), after, 3.0)
+    accepts anything else only after `after` consecutive inner rejections (with or without
+    the rate limit)."""
+    inner = ChiSquareGate(9.0)
+    wrapped = LockoutRecovery(ChiSquareGate(9.0), after, 3.0, max_rate_mps=max_rate_mps)
     run = 0
     recovered = False
     for k, (d, y, S) in enumerate(stream):
@@ -565,10 +615,14 @@ def lockout_stream() -> list[Measurement]:
     ]
 
 
-def lockout_config(kind: str, *, check: bool, recover: bool) -> EstimatorConfig:
+def lockout_config(
+    kind: str, *, check: bool, recover: bool, max_rate_mps: float = 0.0
+) -> EstimatorConfig:
     return EstimatorConfig(
         kind=kind,
-        gate=GateConfig(kind="chi2", recover=recover, recover_after=10),
+        gate=GateConfig(
+            kind="chi2", recover=recover, recover_after=10, recover_max_rate_mps=max_rate_mps
+        ),
         depth_noise=DepthNoiseConfig(kind="d435i"),
         keypoint_noise=KeypointNoiseConfig(kind="proportional"),
         # The keypoint as a reading of the distance with its own sigma (the smoother's model).
@@ -625,6 +679,39 @@ def test_keypoint_check_keeps_the_estimate_on_the_depth(kind: str) -> None:
     assert estimator.stats.keypoint_rejected == 102
     assert max(abs(e.distance_m - 5.0) for e in estimates) < 0.1
     assert not any(e.keypoint_used for e in estimates[30:])
+
+
+def background_stream() -> list[Measurement]:
+    """30 Hz: 3 s standing at 2.5 m (both readings right), then 0.6 s in which the torso's
+    line reads the background at 9.3 m while the keypoint stays right, then 1 s with the
+    depth back: the trace of docs/depth-bias.md, "A lock-out recovery that does not follow
+    a jump" (there 0.95 s; coasting longer, these configs' process noise lets the inner
+    gate take 6.8 m by itself)."""
+    frames = [(2.5, 2.5)] * 90 + [(2.5, 9.3)] * 18 + [(2.5, 2.5)] * 30
+    return [
+        Measurement(t_ns=round(k * 1e9 / 30), keypoint_m=kp, depth_m=d)
+        for k, (kp, d) in enumerate(frames)
+    ]
+
+
+@pytest.mark.parametrize("kind", sorted(REGISTRY))
+def test_a_background_the_line_sees_is_not_taken_for_a_lost_track(kind: str) -> None:
+    """Without the rate limit the background vouches for itself in the depth history after
+    4 frames (more than half of the 6 readings `keypoint_check.history` keeps by default),
+    the keypoint check then drops the keypoint, and the recovery takes the background after
+    10 rejections: the estimate runs metres off. With it the run jumped 6.8 m in one frame
+    from a track of 90 readings, no recovery starts, and the estimate coasts without
+    readings until the depth comes back."""
+    plain = create(lockout_config(kind, check=True, recover=True))
+    limited = create(lockout_config(kind, check=True, recover=True, max_rate_mps=6.0))
+    errors = []
+    for estimator in (plain, limited):
+        estimates = [estimator.update(m) for m in background_stream()]
+        errors.append(max(abs(e.distance_m - 2.5) for e in estimates))
+    assert errors[0] > 3.0, errors
+    assert errors[1] < 0.5, errors
+    assert plain.stats.gate_recoveries == 1 and plain.stats.gate_recoveries_refused == 0
+    assert limited.stats.gate_recoveries == 0 and limited.stats.gate_recoveries_refused == 1
 
 
 # --- a jump of both sensors (`gate.restart_after`) --------------------------------------------
