@@ -10,6 +10,8 @@ extends: default
 control:
   guard_lookahead_s: 0.5
 estimator:
+  gate:
+    recover_max_rate_mps: 0.0   # as measured: before default.yaml's 6.0 (2026-12-24)
   scale:
     teach_max_depth_m: 4.0   # as measured: before default.yaml's 5.0 (2026-12-24)
   depth_noise:

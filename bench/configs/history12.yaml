@@ -9,6 +9,8 @@
 extends: default
 # default.yaml's setting since 2026-12-22; with on_tilt: drop, the default of that day.
 estimator:
+  gate:
+    recover_max_rate_mps: 0.0   # as measured: before default.yaml's 6.0 (2026-12-24)
   scale:
     teach_max_depth_m: 4.0   # as measured: before default.yaml's 5.0 (2026-12-24)
   depth_noise:

@@ -5,6 +5,8 @@
 #   PYTHONPATH=. python bench/dev_sweep.py --config bench/configs/huber3.yaml --seeds 20
 extends: default
 estimator:
+  gate:
+    recover_max_rate_mps: 0.0   # as measured: before default.yaml's 6.0 (2026-12-24)
   scale:
     teach_max_depth_m: 4.0   # as measured: before default.yaml's 5.0 (2026-12-24)
   smoother:

@@ -6,6 +6,8 @@
 #   PYTHONPATH=. python bench/dev_sweep.py --config bench/configs/overshoot_untaught015.yaml --seeds 20
 extends: default
 estimator:
+  gate:
+    recover_max_rate_mps: 0.0   # as measured: before default.yaml's 6.0 (2026-12-24)
   scale:
     teach_max_depth_m: 4.0   # as measured: before default.yaml's 5.0 (2026-12-24)
   depth_noise:

@@ -7,6 +7,8 @@
 extends: default
 # default.yaml's on_tilt since 2026-12-23; with edge_prior_m 0, the default as measured.
 estimator:
+  gate:
+    recover_max_rate_mps: 0.0   # as measured: before default.yaml's 6.0 (2026-12-24)
   scale:
     teach_max_depth_m: 4.0   # as measured: before default.yaml's 5.0 (2026-12-24)
   depth_noise:

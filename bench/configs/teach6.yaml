@@ -5,5 +5,7 @@
 #   PYTHONPATH=. python bench/dev_sweep.py --config bench/configs/teach6.yaml --seeds 20
 extends: default
 estimator:
+  gate:
+    recover_max_rate_mps: 0.0   # as measured: before default.yaml's 6.0 (2026-12-24)
   scale:
     teach_max_depth_m: 6.0

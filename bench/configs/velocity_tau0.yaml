@@ -7,6 +7,8 @@
 #   PYTHONPATH=. python bench/follow.py --first-seed 4 --config bench/configs/velocity_tau0.yaml --output /tmp/tau0
 extends: default
 estimator:
+  gate:
+    recover_max_rate_mps: 0.0   # as measured: before default.yaml's 6.0 (2026-12-24)
   scale:
     teach_max_depth_m: 4.0   # as measured: before default.yaml's 5.0 (2026-12-24)
   depth_noise:

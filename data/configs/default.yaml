@@ -14,6 +14,15 @@ estimator:
     recover: true
     recover_after: 10              # frames (1/3 s at 30 Hz)
     recover_tolerance_sigma: 3.0
+    # And only to a run that continues the last accepted reading (its oldest within 3
+    # sigmas plus 6 m/s, the keypoint check's relative speed, times the time since), once
+    # the track is established: a background the torso's line read for 0.95 s at 9.3 m
+    # had put the estimate 8.8 m away from a person at 2.5 m (docs/depth-bias.md, "A
+    # lock-out recovery that does not follow a jump"). Development seeds 0-19 (bench/
+    # configs/recover_rate.yaml, by the rule of docs/depth-bias.md) against 0 (off):
+    # smoother RMSE walking 35.82 -> 33.99 cm, 7-10 m 57.23 -> 56.43, every other scenario
+    # within 0.02 cm, the unbiased families and the closed loop unchanged.
+    recover_max_rate_mps: 6.0
     # Beyond the paper: when the gate rejects the depth while the keypoint agrees with it
     # and not with the prediction for restart_after frames in a row (both sensors jumped:
     # a swap under one track id, a bad first frame), the track starts anew from them.

@@ -11,6 +11,7 @@ estimator:
     paper_factor: 1.25
     paper_window: 10
     recover: false       # beyond the paper (chi2 only): off, as published
+    recover_max_rate_mps: 0.0  # beyond the paper (with recover): off
     restart_after: 0     # beyond the paper (a jump of both sensors restarts): off
   keypoint_check:
     enabled: false       # beyond the paper: off, as published

@@ -85,11 +85,13 @@ def test_gate_config_rejects_bad_recovery_values(kwargs: dict, message: str) -> 
 def test_both_are_off_by_default_and_on_in_the_shipped_default_config() -> None:
     config = EstimatorConfig()
     assert not config.keypoint_check.enabled and not config.gate.recover
+    assert config.gate.recover_max_rate_mps == 0.0
     from cbgraph.config import load_config
     from cbgraph.paths import config_path
 
     default = load_config(config_path("default")).estimator
     assert default.keypoint_check.enabled and default.gate.recover
+    assert default.gate.recover_max_rate_mps == 6.0
     paper = load_config(config_path("paper")).estimator
     assert not paper.keypoint_check.enabled and not paper.gate.recover
 
