@@ -46,11 +46,14 @@ class GateConfig:
         with each other (every one within `recover_tolerance_sigma` innovation sigmas of
         the straight line fitted through them), the gate accepts again and keeps accepting
         readings on that line until the inner gate accepts one of its own.
-    recover_max_rate_mps (0: off): with `recover`, a run of rejections whose first reading
-        lies farther from the last accepted reading than `recover_tolerance_sigma`
-        innovation sigmas plus this speed (m/s) times the time between them, that reading
-        closing at least `recover_after` accepted in a row, starts no recovery (a background
-        the line sees is not a lost track; `stats.gate_recoveries_refused`).
+    recover_max_rate_mps (0: off): with `recover`, once the gate has accepted at least
+        `recover_after` readings since its reset, a run of rejections recovers only while
+        its oldest reading (of the last `recover_after`) lies within
+        `recover_tolerance_sigma` innovation sigmas plus this speed (m/s) times the time
+        between them of the last accepted reading: a background the line sees is not a
+        lost track. A run that jumped is refused until the person could have covered the
+        jump (counted once in `stats.gate_recoveries_refused`; if it lasts that long, it
+        then recovers and counts in `gate_recoveries` too).
     restart_after: beyond the paper (0: off): after this many frames in a row whose depth
         the gate rejected while the keypoint agrees with that depth and not with the
         prediction (both within / beyond sqrt(`chi2_threshold`) combined sigmas), the

@@ -144,7 +144,13 @@ class LockoutRecovery:
     was). A lock-out leaves an estimate that drifted off a depth track it had followed, so
     its rejected readings continue the accepted ones; a background the line sees for a
     second jumps away from them (counted once a run in `refused`, and in
-    `stats.gate_recoveries_refused`).
+    `stats.gate_recoveries_refused`). The window slides, so the allowance grows with the
+    run: a jump is refused until the person could have covered it, not for good (6.8 m
+    at 6 m/s: about 1 s), and a run that outlasts that then recovers. The reference is one
+    reading: where the inner gate itself took a few background readings (a state grown
+    uncertain), the person's return is the jump and waits as long, unless the keypoint
+    agrees with it (`JumpWatch`, which restarts the track and this gate). A new target
+    under the same gate keeps the last person's reading as the reference in the same way.
     """
 
     def __init__(

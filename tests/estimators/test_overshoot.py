@@ -242,6 +242,33 @@ def test_a_depth_reading_is_weighed_with_its_bands_overshoot() -> None:
     assert sigmas[1] > sigmas[0]
 
 
+@pytest.mark.parametrize("kind", ["ekf", "smoother"])
+def test_the_estimators_give_the_consider_analysis_the_readings_overshoot(kind: str) -> None:
+    """With `overshoot_learn_bands_weights`, each frame the estimator hands its consider
+    analysis the overshoot sigma per metre its guard gave the depth reading (the band's),
+    not the one slope: after 1 s at 6 m with the depth 0.6 m long, a reading at 8.5 m."""
+    config = EstimatorConfig(
+        kind=kind,
+        depth_noise=replace(
+            _noise(),
+            overshoot_learn_bands_m=1.5,
+            overshoot_learn_bands_grow=True,
+            overshoot_learn_bands_weights=True,
+        ),
+        keypoint_check=KeypointCheckConfig(enabled=False),
+        scale=ScaleConfig(enabled=False),
+        consider=ConsiderConfig(enabled=True),
+        ekf=EkfConfig(variant="keypoint_measurement"),
+    )
+    estimator = create(config)
+    for k in range(31):
+        estimator.update(Measurement(t_ns=round(k / 30 * 1e9), depth_m=6.6, keypoint_m=6.0))
+    estimator.update(Measurement(t_ns=round(31 / 30 * 1e9), depth_m=8.5, keypoint_m=8.4))
+    guard, consider = estimator._guard, estimator._consider  # type: ignore[attr-defined]
+    assert guard.depth_overshoot_sigma_per_m > guard.overshoot_sigma_per_m > PRIOR
+    assert consider.depth_sigma_per_m == guard.depth_overshoot_sigma_per_m
+
+
 def test_only_a_band_that_has_seen_enough_bounds_the_farther_ones() -> None:
     """`overshoot_learn_bands_grow_from: seen`: band 1's 1 s of readings at x = 2 weigh 16
     against its prior's W1 = 25.63, short of the prior (16 < 25.63): band 2 keeps its own
