@@ -8,8 +8,17 @@ as default.yaml runs it, then given what no estimator in the field has (issue 14
 - `overshoot known`: the same world with the depth camera's overshoot removed (the
   camera's other errors, the noise draws and the person unchanged), and the estimator told
   so (its overshoot prior 0.001 m per metre, no untaught floor);
-- `both known`; and the two single sources with what they lack given: the keypoint
-  distance times the true scale, and the depth without its overshoot.
+- `both known`;
+- `amplitude fitted`: the same world with the camera's overshoot replaced by what is left
+  of it after the best fit of its amplitude that the keypoint allows, the estimator as
+  shipped: the fit knows the overshoot's shape and start, and the person's true scale,
+  and uses every upright frame of the run, later ones too (`fit_amplitude`, a Huber
+  fit of d - s kp = a g(s kp), g the shape at 1 m at 9 m; the family `none` is fitted
+  as a quadratic). No estimator in the field knows as much, so this is what learning the
+  overshoot's mean from the keypoint could at best give;
+- and the two single sources with what they lack given: the keypoint distance times the
+  true scale, and the depth without its overshoot; and, over the frames with a depth
+  reading, the overshoot itself and its error after the fit (`overshoot`, `fit error`).
 
 An oracle row is a bound, not a config anyone can ship: it says how much of a band's
 error each unknown makes, and what is left when neither is unknown (the sensors' own
@@ -48,12 +57,46 @@ from cbgraph.metrics import (  # noqa: E402
 from cbgraph.paths import config_path  # noqa: E402
 from cbgraph.pipeline.evaluate import run_estimators  # noqa: E402
 from cbgraph.sim import SCENARIOS, simulate  # noqa: E402
+from cbgraph.sim.config import DepthSimConfig  # noqa: E402
+from cbgraph.sim.depth import overshoot_m  # noqa: E402
 from cbgraph.sim.families import FAMILIES, draw_world  # noqa: E402
 from estimators.config import EstimatorConfig  # noqa: E402
+from estimators.records import Measurement  # noqa: E402
 
-CASES = ("default.yaml", "scale known", "overshoot known", "both known")
-SOURCES = ("keypoint x true scale", "depth without overshoot")
+CASES = ("default.yaml", "scale known", "overshoot known", "both known", "amplitude fitted")
+SOURCES = ("keypoint x true scale", "depth without overshoot", "overshoot", "fit error")
 ORACLE_SCALE_SIGMA = 0.01  # the known scale's sigma: taught (below every taught threshold)
+UPRIGHT_WIDTH_RATIO = 0.9  # the frames the fit uses: shoulder width <= this * S-H length
+HUBER_K = 1.345  # the fit's Huber threshold, in robust sigmas of its residuals
+
+
+def fit_amplitude(
+    depth: DepthSimConfig, measurements: list[Measurement], scale: float
+) -> DepthSimConfig:
+    """`depth` with its overshoot replaced by the residual after the amplitude fit (module
+    docstring): the shape and start kept, `overshoot_at_9m_m` minus the fitted one."""
+    shape = "quadratic" if depth.overshoot_shape == "none" else depth.overshoot_shape
+    unit = replace(depth, overshoot_shape=shape, overshoot_at_9m_m=1.0)
+    r, g = [], []
+    for m in measurements:
+        if m.depth_m is None or m.keypoint_m is None:
+            continue
+        width, sh = m.shoulder_width_px, m.sh_px
+        if width is not None and sh is not None and width > UPRIGHT_WIDTH_RATIO * sh:
+            continue
+        kp = m.keypoint_m * scale
+        shape_at_kp = float(overshoot_m(unit, kp))
+        if shape_at_kp > 0.0:
+            r.append(m.depth_m - kp)
+            g.append(shape_at_kp)
+    residual, basis = np.asarray(r), np.asarray(g)
+    amplitude = 0.0
+    for _ in range(20) if len(basis) else ():  # iteratively reweighted least squares
+        res = residual - amplitude * basis
+        spread = 1.4826 * float(np.median(np.abs(res))) + 1e-9
+        w = np.minimum(1.0, HUBER_K * spread / np.maximum(np.abs(res), 1e-12))
+        amplitude = float(np.sum(w * basis * residual) / np.sum(w * basis * basis))
+    return replace(unit, overshoot_at_9m_m=depth.overshoot_at_9m_m - amplitude)
 
 
 def oracle(estimator: EstimatorConfig, scale: float | None, unbiased: bool) -> EstimatorConfig:
@@ -88,11 +131,19 @@ def one_run(job: tuple[str, str, int]) -> dict[str, tuple[NDArray[np.float64], .
     flat = replace(sim_cfg, depth=replace(sim_cfg.depth, overshoot_at_9m_m=0.0))
     base = replace(own.estimator, smoother=replace(own.estimator.smoother, lag_s=LAG_S))
     out: dict[str, tuple[NDArray[np.float64], ...]] = {}
+    fitted = None
     for case in CASES:
         unbiased = case in ("overshoot known", "both known")
         scale = draw.person_scale if case in ("scale known", "both known") else None
-        run = simulate(scenario, seed, flat if unbiased else sim_cfg)
+        world = flat if unbiased else sim_cfg
+        if case == "amplitude fitted":
+            assert fitted is not None
+            world = replace(sim_cfg, depth=fitted)
+        run = simulate(scenario, seed, world)
         measurements = run.measurements(own.frontend)
+        if case == "default.yaml":
+            fitted = fit_amplitude(sim_cfg.depth, measurements, draw.person_scale)
+            seen = np.array([m.depth_m is not None for m in measurements])
         config = oracle(base, scale, unbiased)
         estimates, _ = run_estimators({"smoother": config}, measurements)["smoother"]
         truth = np.asarray(run.truth_m, dtype=np.float64)
@@ -103,6 +154,14 @@ def one_run(job: tuple[str, str, int]) -> dict[str, tuple[NDArray[np.float64], .
             depth = [nan if m.depth_m is None else m.depth_m for m in measurements]
             out[SOURCES[0]] = (truth, np.asarray(kp, dtype=np.float64))
             out[SOURCES[1]] = (truth, np.asarray(depth, dtype=np.float64))
+    # The overshoot where a depth reading has it, and what the fit leaves of it (the
+    # residual world's overshoot), as errors about the true distance.
+    assert fitted is not None
+    truth = np.asarray(run.truth_m, dtype=np.float64)
+    over = np.where(seen, overshoot_m(sim_cfg.depth, truth), np.nan)
+    left = np.where(seen, overshoot_m(fitted, truth), np.nan)
+    out[SOURCES[2]] = (truth, truth + over)
+    out[SOURCES[3]] = (truth, truth + left)
     return out
 
 
@@ -145,9 +204,11 @@ def main(argv: list[str] | None = None) -> int:
         "",
         f"Command: `{command}`  ",
         f"Development seeds 0-{args.seeds - 1}, {len(jobs)} worlds (6 scenarios x every "
-        "overshoot family, person scales 0.85-1.12), each run four times. The smoother's "
+        "overshoot family, person scales 0.85-1.12), each run five times. The smoother's "
         "online RMSE at a 1 s lag; the single sources over the frames that have them "
-        "(share in brackets). Issue 14's targets: 10 cm at 4-7 m, 25 cm at 7-10 m.",
+        "(share in brackets); `overshoot` and `fit error`: the RMS of the camera's overshoot "
+        "and of what `amplitude fitted` leaves of it, over the frames with a depth reading. "
+        "Issue 14's targets: 10 cm at 4-7 m, 25 cm at 7-10 m.",
         "",
         table(header, body),
         "",
