@@ -118,6 +118,7 @@ class ConsiderCovariance:
             )
         self.dim = dim
         self.sigmas = sigmas
+        self._active = any(s > 0 for s in sigmas)  # `active`, read several times a frame
         self.correlation_s = correlation_s
         self._var_c = [sigma * sigma for sigma in sigmas]  # P_cc (diagonal)
         # On Python floats, as `state.correct_floats`: a few entries, where numpy's per-call
@@ -142,7 +143,7 @@ class ConsiderCovariance:
     @property
     def active(self) -> bool:
         """Whether any error is considered (else `variance_m2` is the filter's)."""
-        return any(s > 0 for s in self.sigmas)
+        return self._active
 
     @property
     def variance_m2(self) -> float:
@@ -209,6 +210,7 @@ class ConsiderCovariance:
         sigmas = list(self.sigmas)
         sigmas[OVERSHOOT] = sigma_per_m
         self.sigmas = (sigmas[0], sigmas[1], sigmas[2])
+        self._active = any(s > 0 for s in self.sigmas)
 
     @property
     def shared_m2(self) -> float:
@@ -270,6 +272,37 @@ class ConsiderCovariance:
             self._C = [
                 [f00 * c00 + f01 * c10, f00 * c01 + f01 * c11, (f00 * c02 + f01 * c12) * phi],
                 [f10 * c00 + f11 * c10, f10 * c01 + f11 * c11, (f10 * c02 + f11 * c12) * phi],
+            ]
+            return
+        if n == 3:  # [p, v, s] (the EKF with the scale): written out, the sums below in order
+            (f00, f01, f02), (f10, f11, f12), (f20, f21, f22) = F_
+            (e00, e01, e02), (_, e11, e12), (_, _, e22) = E
+            FE_ = [
+                [
+                    f * e00 + g * e01 + h * e02,
+                    f * e01 + g * e11 + h * e12,
+                    f * e02 + g * e12 + h * e22,
+                ]
+                for f, g, h in F_
+            ]
+            (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = FE_
+            (q00, q01, q02), (_, q11, q12), (_, _, q22) = Q_
+            p01 = q01 + a00 * f10 + a01 * f11 + a02 * f12
+            p02 = q02 + a00 * f20 + a01 * f21 + a02 * f22
+            p12 = q12 + a10 * f20 + a11 * f21 + a12 * f22
+            self._E = [
+                [q00 + a00 * f00 + a01 * f01 + a02 * f02, p01, p02],
+                [p01, q11 + a10 * f10 + a11 * f11 + a12 * f12, p12],
+                [p02, p12, q22 + a20 * f20 + a21 * f21 + a22 * f22],
+            ]
+            (c00, c01, c02), (c10, c11, c12), (c20, c21, c22) = C
+            self._C = [
+                [
+                    f * c00 + g * c10 + h * c20,
+                    f * c01 + g * c11 + h * c21,
+                    (f * c02 + g * c12 + h * c22) * phi,
+                ]
+                for f, g, h in F_
             ]
             return
         # General n: E' = F E F^T + Q (each entry once, mirrored), C' = F C with u's

@@ -296,8 +296,15 @@ def gain_floats(
     (the indices where h is not 0, g = P h, S = h^T g + R, K = g / S with K[frozen] = 0)."""
     n = len(P_)
     nz = [k for k in range(n) if h[k] != 0.0]
-    g = [sum([P_[i][k] * h[k] for k in nz]) for i in range(n)]
-    S = sum([h[k] * g[k] for k in nz]) + R
+    if n == 3:  # written out (the EKF's [p, v, s]); a zero of h adds exact zeros
+        h0, h1, h2 = h
+        (P00, P01, P02), (P10, P11, P12), (P20, P21, P22) = P_
+        g = [P00 * h0 + P01 * h1 + P02 * h2, P10 * h0 + P11 * h1 + P12 * h2]
+        g.append(P20 * h0 + P21 * h1 + P22 * h2)
+        S = h0 * g[0] + h1 * g[1] + h2 * g[2] + R
+    else:
+        g = [sum([P_[i][k] * h[k] for k in nz]) for i in range(n)]
+        S = sum([h[k] * g[k] for k in nz]) + R
     K = [gi / S for gi in g]
     if frozen is not None:
         K[frozen] = 0.0
@@ -334,6 +341,18 @@ def rank_two_floats(M: FloatMatrix, K: FloatVector, a: FloatVector, c: float) ->
     result is exactly symmetric): with a = P h and c = S, the Joseph form of a reading with
     any gain K (`correct_floats`)."""
     n = len(M)
+    if n == 3:  # written out (the EKF's [p, v, s], three times a reading), same arithmetic
+        (M00, M01, M02), (_, M11, M12), (_, _, M22) = M
+        K0, K1, K2 = K
+        a0, a1, a2 = a
+        o01 = M01 - K0 * a1 - a0 * K1 + c * K0 * K1
+        o02 = M02 - K0 * a2 - a0 * K2 + c * K0 * K2
+        o12 = M12 - K1 * a2 - a1 * K2 + c * K1 * K2
+        return [
+            [M00 - K0 * a0 - a0 * K0 + c * K0 * K0, o01, o02],
+            [o01, M11 - K1 * a1 - a1 * K1 + c * K1 * K1, o12],
+            [o02, o12, M22 - K2 * a2 - a2 * K2 + c * K2 * K2],
+        ]
     out = [[0.0] * n for _ in range(n)]
     for i in range(n):
         Ki, ai, Mi, out_i = K[i], a[i], M[i], out[i]
