@@ -10,12 +10,12 @@ as default.yaml runs it, then given what no estimator in the field has (issue 14
   so (its overshoot prior 0.001 m per metre, no untaught floor);
 - `both known`;
 - `amplitude fitted`: the same world with the camera's overshoot replaced by what is left
-  of it after the best fit of its amplitude that the keypoint allows, the estimator as
+  of it after an oracle-assisted fit of its amplitude from the keypoint, the estimator as
   shipped: the fit knows the overshoot's shape and start, and the person's true scale,
   and uses every upright frame of the run, later ones too (`fit_amplitude`, a Huber
   fit of d - s kp = a g(s kp), g the shape at 1 m at 9 m; the family `none` is fitted
-  as a quadratic). No estimator in the field knows as much, so this is what learning the
-  overshoot's mean from the keypoint could at best give;
+  as a quadratic). No estimator in the field knows as much: one oracle-assisted answer
+  to what learning the overshoot's mean from the keypoint could give, not a bound;
 - and the two single sources with what they lack given: the keypoint distance times the
   true scale, and the depth without its overshoot; and, over the frames with a depth
   reading, the overshoot itself and its error after the fit (`overshoot`, `fit error`).

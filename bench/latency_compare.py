@@ -42,7 +42,7 @@ CONFIGS = {
         "EstimatorConfig(kind='smoother', smoother=SmootherConfig(lag_s=1.0), "
         "scale=ScaleConfig(enabled=True))"
     ),
-    # What ships: that tree's own default.yaml estimator section (the smoother at a 1 s lag).
+    # What ships: that tree's own default.yaml estimator section (the smoother's at a 1 s lag).
     "ekf, default.yaml": "replace(SHIPPED, kind='ekf')",
     "smoother, default.yaml": (
         "replace(SHIPPED, kind='smoother', smoother=replace(SHIPPED.smoother, lag_s=1.0))"

@@ -117,8 +117,7 @@ class ConsiderCovariance:
                 f"a considered wavy error needs correlation_s > 0, got {correlation_s}"
             )
         self.dim = dim
-        self.sigmas = sigmas
-        self._active = any(s > 0 for s in sigmas)  # `active`, read several times a frame
+        self.sigmas = sigmas  # sets `active` too
         self.correlation_s = correlation_s
         self._var_c = [sigma * sigma for sigma in sigmas]  # P_cc (diagonal)
         # On Python floats, as `state.correct_floats`: a few entries, where numpy's per-call
@@ -139,6 +138,16 @@ class ConsiderCovariance:
         self.untaught_sigma_per_m = 0.0
         # The overshoot sigma per metre this frame's depth reading was given (`set_frame`).
         self.depth_sigma_per_m: float | None = None
+
+    @property
+    def sigmas(self) -> tuple[float, float, float]:
+        """The considered errors' standard deviations (delta, b, u)."""
+        return self._sigmas
+
+    @sigmas.setter
+    def sigmas(self, sigmas: tuple[float, float, float]) -> None:
+        self._sigmas = sigmas
+        self._active = any(s > 0 for s in sigmas)  # `active`, read several times a frame
 
     @property
     def active(self) -> bool:
@@ -210,7 +219,6 @@ class ConsiderCovariance:
         sigmas = list(self.sigmas)
         sigmas[OVERSHOOT] = sigma_per_m
         self.sigmas = (sigmas[0], sigmas[1], sigmas[2])
-        self._active = any(s > 0 for s in self.sigmas)
 
     @property
     def shared_m2(self) -> float:
@@ -274,7 +282,7 @@ class ConsiderCovariance:
                 [f10 * c00 + f11 * c10, f10 * c01 + f11 * c11, (f10 * c02 + f11 * c12) * phi],
             ]
             return
-        if n == 3:  # [p, v, s] (the EKF with the scale): written out, the sums below in order
+        if n == 3:  # [p, v, s] (the person's scale): written out, the sums below in order
             (f00, f01, f02), (f10, f11, f12), (f20, f21, f22) = F_
             (e00, e01, e02), (_, e11, e12), (_, _, e22) = E
             FE_ = [

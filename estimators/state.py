@@ -296,7 +296,7 @@ def gain_floats(
     (the indices where h is not 0, g = P h, S = h^T g + R, K = g / S with K[frozen] = 0)."""
     n = len(P_)
     nz = [k for k in range(n) if h[k] != 0.0]
-    if n == 3:  # written out (the EKF's [p, v, s]); a zero of h adds exact zeros
+    if n == 3:  # written out ([p, v, s]); a zero of h adds exact zeros for finite P
         h0, h1, h2 = h
         (P00, P01, P02), (P10, P11, P12), (P20, P21, P22) = P_
         g = [P00 * h0 + P01 * h1 + P02 * h2, P10 * h0 + P11 * h1 + P12 * h2]
@@ -341,7 +341,7 @@ def rank_two_floats(M: FloatMatrix, K: FloatVector, a: FloatVector, c: float) ->
     result is exactly symmetric): with a = P h and c = S, the Joseph form of a reading with
     any gain K (`correct_floats`)."""
     n = len(M)
-    if n == 3:  # written out (the EKF's [p, v, s], three times a reading), same arithmetic
+    if n == 3:  # written out ([p, v, s], three times a reading), the same arithmetic
         (M00, M01, M02), (_, M11, M12), (_, _, M22) = M
         K0, K1, K2 = K
         a0, a1, a2 = a

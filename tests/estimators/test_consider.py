@@ -303,6 +303,20 @@ def test_a_wavy_error_needs_a_correlation_time() -> None:
         ConsiderCovariance(2, WAVY_SIGMAS, 0.0)
 
 
+def test_active_follows_the_considered_sigmas() -> None:
+    # Nothing considered: the reported variance is the filter's. The overshoot's sigma
+    # learnt down to 0 leaves nothing considered either; assigning sigmas anew turns the
+    # analysis back on.
+    assert not ConsiderCovariance(2, (0.0, 0.0, 0.0)).active
+    analysis = ConsiderCovariance(2, (0.0, 0.1, 0.0))
+    assert analysis.active
+    analysis.set_overshoot_sigma(0.0)
+    assert analysis.sigmas == (0.0, 0.0, 0.0)
+    assert not analysis.active
+    analysis.sigmas = (0.1, 0.0, 0.0)
+    assert analysis.active
+
+
 def test_within_the_start_and_with_the_scale_estimated_nothing_is_considered() -> None:
     """A person at 2 m (the depth's overshoot starts at 4 m) with the scale estimated: both
     considered errors are 0 or in the state, so the reported variance is the filter's (to

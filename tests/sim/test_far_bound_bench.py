@@ -68,8 +68,9 @@ def test_the_fit_uses_only_upright_frames_past_the_start(far_bound: ModuleType) 
 
 def test_a_robust_fit_leaves_what_a_spike_cannot_move(far_bound: ModuleType) -> None:
     # Exponential (c = 2) from 4 m, 0.8 m at 9 m, and one frame in twenty reading 3 m long:
-    # the Huber fit discounts the spikes, so what is left at 9 m is within 5 cm of 0 (a
-    # least-squares fit would leave -0.23 m).
+    # the Huber fit's reweighting drives the other frames' residuals, and so their robust
+    # spread and the spikes' weights, to 0: what is left at 9 m is 0 to 1e-6 m (a
+    # least-squares fit would leave -0.23 m, one reweighting step -0.043 m).
     depth = replace(
         DepthSimConfig(),
         overshoot_shape="exponential",
@@ -83,4 +84,4 @@ def test_a_robust_fit_leaves_what_a_spike_cannot_move(far_bound: ModuleType) -> 
         assert m.depth_m is not None
         measurements[i] = replace(m, depth_m=m.depth_m + 3.0)
     left = far_bound.fit_amplitude(depth, measurements, 1.0)
-    assert abs(left.overshoot_at_9m_m) < 0.05
+    assert abs(left.overshoot_at_9m_m) < 1e-6
