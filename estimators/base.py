@@ -217,18 +217,14 @@ class DepthHistory:
         has lasted longer than half the history."""
         cfg = self.config
         oldest_ns = t_ns - round(cfg.history_s * 1e9)
-        k_sigma, max_rate, var_m2, sqrt = (
-            cfg.k_sigma,
-            cfg.max_rate_mps,
-            sigma_m * sigma_m,
-            math.sqrt,
-        )
+        k_sigma, max_rate = cfg.k_sigma, cfg.max_rate_mps  # locals: a loop on every frame
+        var_m2 = sigma_m * sigma_m
         agree = kept = 0
         for t_j, d_j, sigma_j in self._readings:
             if t_j < oldest_ns or t_j >= t_ns:
                 continue
             kept += 1
-            tolerance_m = k_sigma * sqrt(var_m2 + sigma_j * sigma_j)
+            tolerance_m = k_sigma * math.sqrt(var_m2 + sigma_j * sigma_j)
             tolerance_m += max_rate * (t_ns - t_j) * 1e-9
             agree += abs(depth_m - d_j) <= tolerance_m
         return agree >= cfg.min_agree and 2 * agree > kept

@@ -299,9 +299,11 @@ def gain_floats(
     if n == 3:  # written out ([p, v, s]); a zero of h adds exact zeros for finite P
         h0, h1, h2 = h
         (P00, P01, P02), (P10, P11, P12), (P20, P21, P22) = P_
-        g = [P00 * h0 + P01 * h1 + P02 * h2, P10 * h0 + P11 * h1 + P12 * h2]
-        g.append(P20 * h0 + P21 * h1 + P22 * h2)
-        S = h0 * g[0] + h1 * g[1] + h2 * g[2] + R
+        g0 = P00 * h0 + P01 * h1 + P02 * h2
+        g1 = P10 * h0 + P11 * h1 + P12 * h2
+        g2 = P20 * h0 + P21 * h1 + P22 * h2
+        g = [g0, g1, g2]
+        S = h0 * g0 + h1 * g1 + h2 * g2 + R
     else:
         g = [sum([P_[i][k] * h[k] for k in nz]) for i in range(n)]
         S = sum([h[k] * g[k] for k in nz]) + R
