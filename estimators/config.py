@@ -27,6 +27,7 @@ __all__ = [
 
 GateKind = Literal["paper", "chi2", "none"]
 OnGatedDepth = Literal["skip", "keypoint"]
+GateVariance = Literal["filter", "considered"]
 EkfVariant = Literal[
     "constant_velocity",
     "keypoint_replaces_prediction",
@@ -58,6 +59,12 @@ class GateConfig:
         the gate rejected while the keypoint agrees with that depth and not with the
         prediction (both within / beyond sqrt(`chi2_threshold`) combined sigmas), the
         track starts anew from the readings (`gates.JumpWatch`, `stats.jump_restarts`).
+    variance: the innovation variance S the gate (and its recovery) judges a depth reading
+        by: `filter`, the estimator's own H P^- H^T + R, whose R counts the overshoot and
+        the wavy error as if new each frame; `considered` (needs `consider.enabled`), the
+        one the consider analysis promises (`ConsiderCovariance.innovation_variance`): the
+        errors the prediction shares with the reading cancel in the innovation, so a jump
+        the camera's lasting errors cannot make is judged by what can make it.
     """
 
     kind: GateKind = "chi2"
@@ -69,6 +76,7 @@ class GateConfig:
     recover_tolerance_sigma: float = bounded(3.0, gt=0, le=1e3)
     recover_max_rate_mps: float = bounded(0.0, ge=0, le=1e3)
     restart_after: int = bounded(0, ge=0, le=100_000)  # frames; 0: off
+    variance: GateVariance = "filter"
 
     def __post_init__(self) -> None:
         if isinstance(self.recover_after, bool) or self.recover_after < 3:
@@ -577,6 +585,11 @@ class EstimatorConfig:
                     f"{key} ({taught}) must be below scale.initial_sigma "
                     f"({self.scale.initial_sigma}): the scale's prior alone would count as taught"
                 )
+        if self.gate.variance == "considered" and not self.consider.enabled:
+            raise ValueError(
+                "gate.variance 'considered' needs consider.enabled (the consider analysis "
+                "gives the innovation variance it judges by)"
+            )
         if self.depth_bias.enabled and not self.depth_noise.overshoot_sigma_per_m > 0:
             raise ValueError(
                 "depth_bias.enabled needs depth_noise.overshoot_sigma_per_m > 0 (the bias's "

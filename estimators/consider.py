@@ -401,6 +401,25 @@ class ConsiderCovariance:
         # + S K K^T (as `state.correct_floats`).
         return rank_two_floats(P, K, g, S)
 
+    def innovation_variance(self, row: ConsiderRow) -> float:
+        """Var(z - h^T x^-) of the reading `row` (m^2) as the considered errors make it: with
+        e the estimate's error and z's error m^T c + w (Var w = `R_white`), h^T P_ee h +
+        m^T P_cc m + R_white - 2 h^T P_ec m; what the estimate shares with the reading
+        cancels. `h_error` is not used: the innovation is against the row applied."""
+        n = self.dim
+        h = [float(value) for value in row.h]
+        m0, m1, m2 = [float(value) for value in row.m]
+        E, C, var_c = self._E, self._C, self._var_c
+        hEh = hCm = 0.0
+        for i in range(n):
+            hi = h[i]
+            if hi != 0.0:
+                Ei, Ci = E[i], C[i]
+                hEh += hi * sum([Ei[j] * h[j] for j in range(n)])
+                hCm += hi * (Ci[0] * m0 + Ci[1] * m1 + Ci[2] * m2)
+        q = var_c[0] * m0 * m0 + var_c[1] * m1 * m1 + var_c[2] * m2 * m2 + row.R_white
+        return hEh + q - 2.0 * hCm
+
     def _correct_p(
         self, P: FloatMatrix, R_filter: float, R_white: float, m: FloatVector
     ) -> FloatMatrix:

@@ -137,6 +137,7 @@ class PaperEkf:
         self.stats = EstimatorStats()
         self._guard = MeasurementGuard(readings_config(config), self.stats)
         self._gate: Gate = make_gate(config.gate, self.stats)
+        self._gate_considered = config.gate.variance == "considered"
         self._jump = JumpWatch(config.gate)
         self._variant = config.ekf.variant
         self._scaled = config.scale.enabled
@@ -371,6 +372,9 @@ class PaperEkf:
             R = _square(r.depth_sigma_m)
             innovation_m = r.depth_m - s.p  # y = z - H x^-
             innovation_variance_m2 = s.Ppp + R  # S = H P^- H^T + R
+            if self._gate_considered and consider.active:
+                row = consider.depth_row(self.config, UNIT_P, R, r.depth_m, r.depth_sigma_m, s.p)
+                innovation_variance_m2 = consider.innovation_variance(row)
             if self._gate.accept(t_ns, r.depth_m, innovation_m, innovation_variance_m2):
                 corrected = _correct(s, r.depth_m, R)
                 if corrected is None:
@@ -560,7 +564,15 @@ class PaperEkf:
                 # h(x) = p (+ b (p - start)+) linearised at the prediction.
                 h_depth, predicted_depth = layout.depth_row(x)
                 y = r.depth_m - predicted_depth
-                S = innovation_variance(h_depth.tolist(), P, R)
+                consider_row = None
+                if self._consider.active:
+                    consider_row = self._consider.depth_row(
+                        self.config, h_depth, R, r.depth_m, r.depth_sigma_m, x[0]
+                    )
+                if self._gate_considered and consider_row is not None:
+                    S = self._consider.innovation_variance(consider_row)
+                else:
+                    S = innovation_variance(h_depth.tolist(), P, R)
                 if self._gate.accept(t_ns, r.depth_m, y, S):
                     teach = layout.scaled and teaches_scale(scale_cfg, r.depth_m, r.teaches, (y, S))
                     corrected = self._correct_joint(x, P, h_depth, y, R, teach)
@@ -568,11 +580,8 @@ class PaperEkf:
                         self.stats.invalid_depths += 1
                         teach = False
                     else:
-                        if self._consider.active:
-                            row = self._consider.depth_row(
-                                self.config, h_depth, R, r.depth_m, r.depth_sigma_m, x[0]
-                            )
-                            self._consider_joint(P, row, teach)
+                        if consider_row is not None:
+                            self._consider_joint(P, consider_row, teach)
                         (x, P), depth_used = corrected, True
                 else:
                     depth_gated = True

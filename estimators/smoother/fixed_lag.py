@@ -179,6 +179,7 @@ class FixedLagSmoother:
         self._frame_ego_mps = 0.0
         self._guard = MeasurementGuard(readings_config(config), self.stats)
         self._gate: Gate = make_gate(config.gate, self.stats)
+        self._gate_considered = config.gate.variance == "considered"
         self._jump = JumpWatch(config.gate)
         self._mestimator = mestimator(cfg.robust, cfg.robust_threshold)
         self._solver: gtsam.FixedLagSmoother | None = None
@@ -480,13 +481,25 @@ class FixedLagSmoother:
         step = self._motion(dt_s, seen)  # once per frame: the prediction, the factor, the recursion
         x_pred, P_pred = predict(x, P, step)
 
+        # The consider analysis follows the frame's readings before the solve (so that the
+        # frame enters the window with its split) and goes back to the prediction when the
+        # solve fails; predicted before the gate, which may judge by it (`gate.variance`).
+        consider = self._consider
+        if consider.active:
+            consider.predict(step.F, step.Q, dt_s)
         depth_gated = False
         accept_depth = False
         if r.depth_m is not None and r.depth_sigma_m is not None:
             h, predicted_depth = self._layout.depth_row(x_pred)
             innovation_m = r.depth_m - predicted_depth  # y = z - h(x^-)
-            # S = H P^- H^T + R
-            innovation_variance_m2 = float(h @ P_pred @ h) + r.depth_sigma_m * r.depth_sigma_m
+            R = r.depth_sigma_m * r.depth_sigma_m
+            if self._gate_considered and consider.active:
+                row = consider.depth_row(
+                    self.config, h, R, r.depth_m, r.depth_sigma_m, float(x_pred[0])
+                )
+                innovation_variance_m2 = consider.innovation_variance(row)
+            else:
+                innovation_variance_m2 = float(h @ P_pred @ h) + R  # S = H P^- H^T + R
             accept_depth = self._gate.accept(t_ns, r.depth_m, innovation_m, innovation_variance_m2)
             depth_gated = not accept_depth
         gated = after_gate(r, depth_gated)
@@ -508,11 +521,6 @@ class FixedLagSmoother:
         standby, r = gated is not r, gated
 
         self._keypoint_invalid = False
-        # The consider analysis follows the frame's readings before the solve (so that the
-        # frame enters the window with its split) and goes back to the prediction when the
-        # solve fails.
-        if self._consider.active:
-            self._consider.predict(step.F, step.Q, dt_s)
         predicted_consider = self._consider.snapshot()
         result = self._try_frame(t_ns, t_s, dt_s, step, r, x_pred, P_pred, accept_depth, P_pred)
         if result is None:
