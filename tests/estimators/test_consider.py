@@ -28,7 +28,7 @@ from estimators.config import (
     ScaleConfig,
     SmootherConfig,
 )
-from estimators.consider import ConsiderCovariance, considered_sigmas
+from estimators.consider import ConsiderCovariance, ConsiderRow, considered_sigmas
 from estimators.ekf import PaperEkf
 from estimators.noise import wavy_sigma_m
 from estimators.records import Estimate, Measurement
@@ -604,3 +604,95 @@ def test_the_untaught_floor_needs_a_taught_sigma_below_the_scales_prior() -> Non
             ),
             scale=ScaleConfig(enabled=True, initial_sigma=0.1),
         )
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_the_innovation_variance_is_the_augmented_systems(dim: int) -> None:
+    """Var(z - h^T x^-) of a reading z = h^T x + m^T c + v after random steps and readings:
+    the variance of [-h; m]^T [e; c] + v in the joint covariance of [e; c] propagated as one
+    linear system (the helpers above), for a row of p and a general row."""
+    rng = np.random.default_rng(20261224 + dim)
+    consider = ConsiderCovariance(dim, WAVY_SIGMAS, 0.5)
+    phi = math.exp(-0.1 / 0.5)
+    A0 = rng.normal(size=(dim, dim))
+    P0 = A0 @ A0.T + np.eye(dim)
+    consider.start(P0)
+    P_aug = np.zeros((dim + 3, dim + 3))
+    P_aug[:dim, :dim] = P0
+    P_aug[dim:, dim:] = np.diag(np.square(WAVY_SIGMAS))
+    P_filter = P0.copy()
+    e_p = np.zeros(dim)
+    e_p[0] = 1.0
+    for _ in range(6):
+        F = np.eye(dim) + 0.1 * rng.normal(size=(dim, dim))
+        B = rng.normal(size=(dim, dim))
+        Q = 0.01 * (B @ B.T)
+        consider.predict(F, Q, 0.1)
+        P_aug = augmented_predict(P_aug, F, Q, phi)
+        P_filter = F @ P_filter @ F.T + Q
+        for h in (e_p, rng.normal(size=dim)):
+            m = rng.normal(size=3)
+            R_white = 0.1
+            row = ConsiderRow(h, 0.2, R_white, list(m))
+            a = np.concatenate([-h, m])
+            expected = float(a @ P_aug @ a) + R_white
+            assert consider.innovation_variance(row) == pytest.approx(expected, rel=1e-10)
+            K = P_filter @ h / (h @ P_filter @ h + 0.2)
+            consider.correct(P_filter, h, 0.2, R_white, m)
+            P_aug = augmented_correct(P_aug, K, h, m, R_white)
+            A = np.eye(dim) - np.outer(K, h)
+            P_filter = A @ P_filter @ A.T + 0.2 * np.outer(K, K)
+
+
+def _steady_then_jump(config: EstimatorConfig, jump_m: float) -> tuple[int, float, float]:
+    """A person at 6 m whose depth reads a lasting 0.3 m long (white noise 2 cm) for 3 s,
+    then one frame `jump_m` longer: (depth readings gated, the estimate before the jump, the
+    estimate on it)."""
+    rng = np.random.default_rng(20261224)
+    estimator = create(config)
+    before = on = math.nan
+    for k in range(91):
+        jump = jump_m if k == 90 else 0.0
+        estimate = estimator.update(
+            Measurement(
+                t_ns=round(k * 1e9 / 30),
+                depth_m=6.3 + jump + rng.normal(0.0, 0.02),
+                keypoint_m=6.0 + rng.normal(0.0, 0.15),
+            )
+        )
+        before, on = (on, estimate.distance_m)
+    return estimator.stats.depth_gated, before, on
+
+
+@pytest.mark.parametrize("kind", ["ekf", "smoother"])
+def test_a_gate_judging_by_the_promised_variance_refuses_a_jump_the_lasting_errors_cannot_make(
+    kind: str,
+) -> None:
+    """default.yaml's estimators: the depth's sigma at 6.3 m counts the overshoot's untaught
+    0.15 m per metre past 4 m, as if new each frame, so the estimator's own S lets a jump
+    of 0.8 m in one frame through (3 sigmas are about 1.3 m); the prediction carries the
+    same lasting error, and the promised S (`gate.variance: considered`) refuses it. Every
+    steady frame passes both. (The smoother's Huber loss takes the accepted jump at a lower
+    weight.)"""
+    from cbgraph.config import load_config
+
+    shipped = replace(load_config("default").estimator, kind=kind)
+    assert shipped.gate.variance == "filter"
+    considered = replace(shipped, gate=replace(shipped.gate, variance="considered"))
+    for config in (shipped, considered):
+        assert _steady_then_jump(config, 0.0)[0] == 0
+    gated, before, on = _steady_then_jump(shipped, 0.8)
+    assert gated == 0 and on > before + 0.05, (before, on)
+    gated, before, on = _steady_then_jump(considered, 0.8)
+    assert gated == 1 and abs(on - before) < 0.05, (before, on)
+
+
+def test_a_gate_judging_by_the_promised_variance_needs_the_analysis() -> None:
+    with pytest.raises(
+        ValueError,
+        match=re.escape(
+            "gate.variance 'considered' needs consider.enabled (the consider analysis gives "
+            "the innovation variance it judges by)"
+        ),
+    ):
+        EstimatorConfig(gate=GateConfig(variance="considered"))
