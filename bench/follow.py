@@ -119,15 +119,17 @@ def main(argv: list[str] | None = None) -> int:
         lines += [
             f"## {sc}",
             "",
-            "| estimator | set-point RMSE (m) | estimate RMSE (m) | min range (m) "
-            "| below 3 m (s) | above 10 m (s) | stale cmds | guard cmds | effort (m/s) |",
-            "|---|---|---|---|---|---|---|---|---|",
+            "| estimator | set-point RMSE (m) | estimate RMSE (m) | rate RMSE (m/s) "
+            "| min range (m) | below 3 m (s) | above 10 m (s) | stale cmds | guard cmds "
+            "| effort (m/s) |",
+            "|---|---|---|---|---|---|---|---|---|---|",
         ]
         for est in ESTIMATORS:
             ms = results[(sc, est)]
             lines.append(
                 f"| {est} | {_mean([m.setpoint_rmse_m for m in ms]):.3f} "
                 f"| {_mean([m.estimate_rmse_m for m in ms]):.3f} "
+                f"| {_mean([m.rate_rmse_mps for m in ms]):.3f} "
                 f"| {min(m.min_distance_m for m in ms):.2f} "
                 f"| {_mean([m.below_s for m in ms]):.2f} "
                 f"| {_mean([m.above_s for m in ms]):.2f} "

@@ -99,6 +99,7 @@ def _run(args: argparse.Namespace) -> int:
         f"(below {m.below_s:.2f} s, above {m.above_s:.2f} s)"
     )
     print(f"  estimate RMSE       {m.estimate_rmse_m:.3f} m")
+    print(f"  rate RMSE           {m.rate_rmse_mps:.3f} m/s (what the derivative term reads)")
     print(f"  stale commands      {m.stale_commands} of {m.commands}")
     print(f"  control effort      {m.effort_mps:.1f} m/s (sum of |change of command|)")
     print(f"  commands by reason  {', '.join(f'{k} {v}' for k, v in sorted(m.reasons.items()))}")

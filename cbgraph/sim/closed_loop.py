@@ -324,6 +324,7 @@ class FollowRun:
     lateral_m: NDArray[np.float64]
     estimate_m: NDArray[np.float64]
     sigma_m: NDArray[np.float64]
+    rate_mps: NDArray[np.float64]
     keypoint_m: NDArray[np.float64]
     depth_m: NDArray[np.float64]
     person_x_m: NDArray[np.float64]
@@ -354,6 +355,7 @@ class FollowRun:
             "lateral_m": self.lateral_m,
             "estimate_m": self.estimate_m,
             "sigma_m": self.sigma_m,
+            "rate_mps": self.rate_mps,
             "keypoint_m": self.keypoint_m,
             "depth_m": self.depth_m,
             "person_x_m": self.person_x_m,
@@ -392,6 +394,9 @@ class FollowMetrics:
     setpoint_rmse_m: RMSE of the true distance (optical-axis depth, what the controller
         holds) from the set point.
     estimate_rmse_m: RMSE of the estimate against the true distance (initialized frames).
+    rate_rmse_mps: RMSE of the estimate's rate (what the controller's derivative term reads)
+        against the true distance's, its backward difference over each frame's interval
+        (the `truth` oracle's rate; initialized frames after the first), m/s.
     min_distance_m, max_distance_m: extremes of the range (the Euclidean camera-to-person
         distance: the physical separation, which stays positive when a person runs past).
     below_s, above_s: time with the range below / above the safety band, s.
@@ -403,6 +408,7 @@ class FollowMetrics:
 
     setpoint_rmse_m: float
     estimate_rmse_m: float
+    rate_rmse_mps: float
     min_distance_m: float
     max_distance_m: float
     below_s: float
@@ -427,11 +433,17 @@ def follow_metrics(run: FollowRun, band_m: tuple[float, float] = SAFETY_BAND_M) 
     dt = np.append(dt, 1.0 / run.rate_hz)
     est = run.estimate_m
     ok = np.isfinite(est)
+    # The true distance's rate as the oracle gives it: (d_k - d_{k-1}) / (t_k - t_{k-1}).
+    true_rate = np.full(len(d), math.nan)
+    true_rate[1:] = np.diff(d) / (np.diff(run.t_ns) / 1e9)
+    rate_ok = np.isfinite(run.rate_mps) & np.isfinite(true_rate)
+    rate_err = run.rate_mps[rate_ok] - true_rate[rate_ok]
     vx = np.array([c.vx_mps for c in run.commands])
     vz = np.array([c.vz_mps for c in run.commands])
     return FollowMetrics(
         setpoint_rmse_m=float(np.sqrt(np.mean((d - run.setpoint_m) ** 2))),
         estimate_rmse_m=float(np.sqrt(np.mean((est[ok] - d[ok]) ** 2))) if ok.any() else math.nan,
+        rate_rmse_mps=float(np.sqrt(np.mean(rate_err**2))) if rate_ok.any() else math.nan,
         min_distance_m=float(np.min(r)),
         max_distance_m=float(np.max(r)),
         below_s=float(np.sum(dt[r < band_m[0]])),

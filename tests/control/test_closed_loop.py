@@ -137,6 +137,7 @@ def test_metrics_hand_worked() -> None:
         run,
         true_distance_m=np.array([2.5, 5.0, 11.0]),
         range_m=np.array([2.5, 5.0, 11.0]),
+        rate_mps=np.array([math.nan, 3.5, 5.0]),
         rate_hz=1.0,
     )
     m = follow_metrics(run)
@@ -144,6 +145,19 @@ def test_metrics_hand_worked() -> None:
     assert m.setpoint_rmse_m == pytest.approx(math.sqrt(42.25 / 3))
     assert (m.min_distance_m, m.max_distance_m, m.below_s, m.above_s) == (2.5, 11.0, 1.0, 1.0)
     assert m.commands == 3 and m.stale_commands == 0
+    # True rates 2.5 and 6 m/s over the two intervals (the first frame has none), the
+    # estimate's 3.5 and 5: sqrt((1^2 + 1^2) / 2) = 1.
+    assert m.rate_rmse_mps == pytest.approx(1.0)
+
+
+def test_the_oracles_rate_is_the_true_distances() -> None:
+    """The `truth` estimator's rate is the backward difference the rate RMSE judges by (0);
+    an estimator's is not."""
+    config = Config()
+    truth = simulate_follow(config, "outdoor_walk", estimator="truth", seed=1, max_duration_s=4.0)
+    assert follow_metrics(truth).rate_rmse_mps == pytest.approx(0.0, abs=1e-9)
+    ekf = simulate_follow(config, "outdoor_walk", estimator="ekf", seed=1, max_duration_s=4.0)
+    assert 0.05 < follow_metrics(ekf).rate_rmse_mps < 2.0
 
 
 def test_follow_sim_command_writes_csv_and_plot(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
@@ -151,12 +165,14 @@ def test_follow_sim_command_writes_csv_and_plot(tmp_path, capsys) -> None:  # ty
     assert rc == 0
     printed = capsys.readouterr().out
     assert "set-point RMSE" in printed and "minimum distance" in printed
+    assert "rate RMSE" in printed
     assert "time outside 3-10 m" in printed
     with (tmp_path / "follow.csv").open() as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == 91  # 3 s at 30 Hz, both ends
     assert float(rows[0]["true_distance_m"]) == pytest.approx(5.0)
     assert rows[0]["cmd_reason"] in ("tracking", "hold")
+    assert "rate_mps" in rows[0]
     assert (tmp_path / "follow.png").stat().st_size > 10_000
 
 
