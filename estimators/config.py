@@ -61,10 +61,12 @@ class GateConfig:
         track starts anew from the readings (`gates.JumpWatch`, `stats.jump_restarts`).
     variance: the innovation variance S the gate (and its recovery) judges a depth reading
         by: `filter`, the estimator's own H P^- H^T + R, whose R counts the overshoot and
-        the wavy error as if new each frame; `considered` (needs `consider.enabled`), the
-        one the consider analysis promises (`ConsiderCovariance.innovation_variance`): the
-        errors the prediction shares with the reading cancel in the innovation, so a jump
-        the camera's lasting errors cannot make is judged by what can make it.
+        the wavy error as if new each frame; `considered` (needs `consider.enabled` and an
+        error it considers), the one the consider analysis promises
+        (`ConsiderCovariance.innovation_variance`): the errors the prediction shares with
+        the reading cancel in the innovation, so a jump the camera's lasting errors cannot
+        make is judged by what can make it. Whether a reading teaches the scale is judged
+        by the filter's S either way.
     """
 
     kind: GateKind = "chi2"
@@ -585,11 +587,15 @@ class EstimatorConfig:
                     f"{key} ({taught}) must be below scale.initial_sigma "
                     f"({self.scale.initial_sigma}): the scale's prior alone would count as taught"
                 )
-        if self.gate.variance == "considered" and not self.consider.enabled:
-            raise ValueError(
-                "gate.variance 'considered' needs consider.enabled (the consider analysis "
-                "gives the innovation variance it judges by)"
-            )
+        if self.gate.variance == "considered":
+            from estimators.consider import considered_sigmas  # it imports this module
+
+            if not any(sigma > 0 for sigma in considered_sigmas(self)):
+                raise ValueError(
+                    "gate.variance 'considered' needs consider.enabled and an error it "
+                    "considers (the consider analysis gives the innovation variance it "
+                    "judges by)"
+                )
         if self.depth_bias.enabled and not self.depth_noise.overshoot_sigma_per_m > 0:
             raise ValueError(
                 "depth_bias.enabled needs depth_noise.overshoot_sigma_per_m > 0 (the bias's "

@@ -569,11 +569,13 @@ class PaperEkf:
                     consider_row = self._consider.depth_row(
                         self.config, h_depth, R, r.depth_m, r.depth_sigma_m, x[0]
                     )
+                S = innovation_variance(h_depth.tolist(), P, R)
+                S_gate = S
                 if self._gate_considered and consider_row is not None:
-                    S = self._consider.innovation_variance(consider_row)
-                else:
-                    S = innovation_variance(h_depth.tolist(), P, R)
-                if self._gate.accept(t_ns, r.depth_m, y, S):
+                    S_gate = self._consider.innovation_variance(consider_row)
+                if self._gate.accept(t_ns, r.depth_m, y, S_gate):
+                    # Whether the reading teaches judges it by the filter's own S, as the
+                    # smoother's does, whichever S the gate takes.
                     teach = layout.scaled and teaches_scale(scale_cfg, r.depth_m, r.teaches, (y, S))
                     corrected = self._correct_joint(x, P, h_depth, y, R, teach)
                     if corrected is None:

@@ -133,9 +133,12 @@ class LockoutRecovery:
     (extrapolated, and refitted to the last `after` readings on it), until the inner gate has
     accepted `after` readings in a row (the estimate is back on the depth) or `after`
     readings in a row have left the line (the track is gone; they may start a new recovery).
-    The inner gate sees every reading, so its own state is kept. sqrt(S) >= the reading's
-    own sigma, so the test is no tighter than the sensor noise; the run length carries the
-    evidence.
+    The inner gate sees every reading, so its own state is kept. With the estimator's own S
+    (`gate.variance: filter`) sqrt(S) >= the reading's own sigma, so the test is no tighter
+    than the sensor noise; the run length carries the evidence. With the promised S
+    (`considered`) the errors the prediction shares with the reading are out of S, and the
+    line's tolerance narrows with it (below the reading's sigma on a quarter of
+    default.yaml's depth frames in a review's runs).
 
     With `max_rate_mps` > 0 the `after` rejected readings must also continue the last
     accepted one: the oldest of them within `tolerance_sigma` sqrt(S) plus `max_rate_mps`

@@ -396,7 +396,8 @@ class FollowMetrics:
     estimate_rmse_m: RMSE of the estimate against the true distance (initialized frames).
     rate_rmse_mps: RMSE of the estimate's rate (what the controller's derivative term reads)
         against the true distance's, its backward difference over each frame's interval
-        (the `truth` oracle's rate; initialized frames after the first), m/s.
+        (the `truth` oracle's rate), m/s; frames with an estimated rate (initialized),
+        the run's first frame (no interval) excluded.
     min_distance_m, max_distance_m: extremes of the range (the Euclidean camera-to-person
         distance: the physical separation, which stays positive when a person runs past).
     below_s, above_s: time with the range below / above the safety band, s.

@@ -137,7 +137,7 @@ def test_metrics_hand_worked() -> None:
         run,
         true_distance_m=np.array([2.5, 5.0, 11.0]),
         range_m=np.array([2.5, 5.0, 11.0]),
-        rate_mps=np.array([math.nan, 3.5, 5.0]),
+        rate_mps=np.array([1.0, 3.5, 5.0]),
         rate_hz=1.0,
     )
     m = follow_metrics(run)
@@ -148,6 +148,12 @@ def test_metrics_hand_worked() -> None:
     # True rates 2.5 and 6 m/s over the two intervals (the first frame has none), the
     # estimate's 3.5 and 5: sqrt((1^2 + 1^2) / 2) = 1.
     assert m.rate_rmse_mps == pytest.approx(1.0)
+    # A frame without an estimate (NaN rate) drops out: only the last one, 1 m/s off.
+    gap = follow_metrics(replace(run, rate_mps=np.array([1.0, math.nan, 5.0])))
+    assert gap.rate_rmse_mps == pytest.approx(1.0)
+    # Errors 0 and 2 m/s: sqrt(4 / 2).
+    exact = follow_metrics(replace(run, rate_mps=np.array([1.0, 2.5, 8.0])))
+    assert exact.rate_rmse_mps == pytest.approx(math.sqrt(2.0))
 
 
 def test_the_oracles_rate_is_the_true_distances() -> None:

@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from estimators.config import (
     ConsiderConfig,
+    DepthBiasConfig,
     DepthNoiseConfig,
     EkfConfig,
     EstimatorConfig,
@@ -503,9 +504,7 @@ def test_an_untaught_scales_depth_carries_the_wide_overshoot_by_hand() -> None:
     assert consider.depth_sensitivity(config, 6.0) == pytest.approx([0.0, 6.0, 0.0], abs=1e-12)
 
 
-def _untaught_stream(
-    kind: str, untaught: float, near_s: float
-) -> tuple[Array, Array, float]:
+def _untaught_stream(kind: str, untaught: float, near_s: float) -> tuple[Array, Array, float]:
     """(distances, reported variances, the scale's final sigma) of one seeded stream with
     the scale estimated: the person at 2.5 m for `near_s` seconds (within the overshoot's
     start: the depth teaches the scale there), then at 6 m for 2 s, the depth 0.3 m long
@@ -691,8 +690,69 @@ def test_a_gate_judging_by_the_promised_variance_needs_the_analysis() -> None:
     with pytest.raises(
         ValueError,
         match=re.escape(
-            "gate.variance 'considered' needs consider.enabled (the consider analysis gives "
-            "the innovation variance it judges by)"
+            "gate.variance 'considered' needs consider.enabled and an error it considers (the "
+            "consider analysis gives the innovation variance it judges by)"
         ),
     ):
         EstimatorConfig(gate=GateConfig(variance="considered"))
+    # On, but with nothing to consider: the scale and the overshoot estimated as states, the
+    # depth's wavy error white.
+    with pytest.raises(ValueError, match="gate.variance 'considered' needs consider.enabled"):
+        EstimatorConfig(
+            gate=GateConfig(variance="considered"),
+            consider=ConsiderConfig(enabled=True),
+            scale=ScaleConfig(enabled=True),
+            depth_bias=DepthBiasConfig(enabled=True),
+            depth_noise=DepthNoiseConfig(correlation_s=0.0, overshoot_sigma_per_m=0.1),
+            ekf=EkfConfig(variant="keypoint_measurement"),
+        )
+
+
+@pytest.mark.parametrize("kind, scale", [("ekf", False), ("ekf", True), ("smoother", True)])
+def test_the_gate_takes_the_promised_variance_of_the_predicted_analysis(
+    kind: str, scale: bool
+) -> None:
+    """With `gate.variance: considered`, on every frame after the first the gate's S is the
+    value `innovation_variance` returned on that frame, computed after the analysis's
+    prediction: the EKF's [p, v] filter (`scale` off), its joint filter and the smoother."""
+    from cbgraph.config import load_config
+
+    shipped = load_config("default").estimator
+    config = replace(
+        shipped,
+        kind=kind,
+        gate=replace(shipped.gate, variance="considered"),
+        scale=replace(shipped.scale, enabled=scale),
+    )
+    estimator = create(config)
+    consider, gate = estimator._consider, estimator._gate  # type: ignore[attr-defined]
+    events: list[tuple[str, float]] = []
+
+    def spy(name: str, method):  # type: ignore[no-untyped-def]
+        def wrapped(*args, **kwargs):  # type: ignore[no-untyped-def]
+            out = method(*args, **kwargs)
+            value = args[3] if name == "accept" else out if name == "variance" else 0.0
+            events.append((name, float(value)))
+            return out
+
+        return wrapped
+
+    consider.predict = spy("predict", consider.predict)
+    consider.innovation_variance = spy("variance", consider.innovation_variance)
+    gate.accept = spy("accept", gate.accept)
+    rng = np.random.default_rng(20261224)
+    for k in range(30):
+        events.append(("frame", 0.0))
+        estimator.update(
+            Measurement(
+                t_ns=round(k * 1e9 / 30),
+                depth_m=6.3 + rng.normal(0.0, 0.02),
+                keypoint_m=6.0 + rng.normal(0.0, 0.15),
+            )
+        )
+    frames = [i for i, (name, _) in enumerate(events) if name == "frame"]
+    assert len(frames) == 30
+    for start, end in zip(frames[1:], [*frames[2:], len(events)], strict=True):
+        frame = events[start:end]
+        assert [name for name, _ in frame] == ["frame", "predict", "variance", "accept"], frame
+        assert frame[3][1] == frame[2][1] > 0.0
