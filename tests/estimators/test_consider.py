@@ -431,8 +431,9 @@ def _scale_run(trials: int, as_white: bool = False) -> tuple[Array, Array, Array
     over `trials` seeded streams: a person of scale s ~ N(1, 0.1^2) (the prior) at 3 m,
     depth (sigma 3 cm) and keypoint (p / s, 3% white) for 3 frames, which teach s to a few
     percent; then, after a gap longer than `max_gap_s` (a new window, s kept), the keypoint
-    alone at 8 m for 2 s: its error is then mostly kp (s^ - s), shared by every frame. `as_white`: the analysis takes those rows as the smoother does, white (the
-    test's control: the analysis before the error row)."""
+    alone at 8 m for 2 s: its error is then mostly kp (s^ - s), shared by every frame.
+    `as_white`: the analysis takes those rows as the smoother does, white (the test's
+    control: the analysis before the error row)."""
     rng = np.random.default_rng(20261220)
     out: tuple[list[float], list[float], list[float], list[float]] = ([], [], [], [])
     for _ in range(trials):
@@ -697,7 +698,7 @@ def test_a_gate_judging_by_the_promised_variance_needs_the_analysis() -> None:
         EstimatorConfig(gate=GateConfig(variance="considered"))
     # On, but with nothing to consider: the scale and the overshoot estimated as states, the
     # depth's wavy error white.
-    with pytest.raises(ValueError, match="gate.variance 'considered' needs consider.enabled"):
+    with pytest.raises(ValueError, match=re.escape("needs consider.enabled and an error")):
         EstimatorConfig(
             gate=GateConfig(variance="considered"),
             consider=ConsiderConfig(enabled=True),
