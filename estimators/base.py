@@ -414,8 +414,18 @@ class MeasurementGuard:
                     d_sigma = math.hypot(d_sigma, edge_sigma)
                     check_d_sigma = math.hypot(check_d_sigma, edge_sigma)
             if depth_m is not None and d_sigma is not None and check_d_sigma is not None:
+                judge = None
+                if (
+                    cfg.keypoint_check.surface_judge == "keypoint"
+                    and keypoint_m is not None
+                    and kp_sigma is not None
+                    and not _tilted(measurement, cfg.scale.teach_max_width_ratio)
+                ):
+                    judge = (keypoint_m, kp_sigma)
+                    if keypoint_scale is not None:
+                        judge = calibrated_keypoint(keypoint_m, kp_sigma, *keypoint_scale)
                 depth_m, d_sigma, check_d_sigma = self._surface(
-                    measurement, depth_m, d_sigma, check_d_sigma
+                    measurement, depth_m, d_sigma, check_d_sigma, judge
                 )
         else:
             if depth_m is not None:
@@ -540,14 +550,20 @@ class MeasurementGuard:
         )
 
     def _surface(
-        self, measurement: Measurement, depth_m: float, sigma_m: float, check_sigma_m: float
+        self,
+        measurement: Measurement,
+        depth_m: float,
+        sigma_m: float,
+        check_sigma_m: float,
+        judge: tuple[float, float] | None = None,
     ) -> tuple[float, float, float]:
         """(depth, sigma, sigma the keypoint check judges by): the reading of the surface
         the depth history vouches for. A line that crossed two surfaces (`depth_alt_m`)
         reads the larger one, which is a reflection or the background when it covers most
         of the line; the other surface is taken when only it agrees with the recent
         history (`DepthHistory.consistent`), or, when both or neither do, when it is nearer
-        the newest kept reading (`DepthHistory.closeness`); counted in
+        the newest kept reading (`DepthHistory.closeness`), or nearer `judge` (the frame's
+        keypoint as (m, sigma), `keypoint_check.surface_judge`) where given; counted in
         `stats.depth_second_surface`. The chosen reading joins the history, so a reflection
         lasting several frames never vouches for itself. Without `keypoint_check` there is
         no history and no choice."""
@@ -573,7 +589,7 @@ class MeasurementGuard:
             # Both (or neither): the history's rate allowance spans several frames, so a
             # reflection of +0.7 m agrees with readings 0.1 s old; the surface nearer the
             # newest reading, in sigmas of the difference, is the person's.
-            newest = history.newest(t_ns)
+            newest = history.newest(t_ns) if judge is None else (t_ns, *judge)
             if newest is None or history.closeness(newest, depth_m, check_sigma_m) <= (
                 history.closeness(newest, alt_m, alt_check)
             ):

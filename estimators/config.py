@@ -323,6 +323,15 @@ class KeypointCheckConfig:
     `shoulders_standby`: the reading is calibrated by that scale, so a taught one makes
     it as good as an upright keypoint; an untaught one is what cost `shoulders` the slight
     undershoot family (docs/depth-bias.md).
+
+    `surface_judge`: where the S-H line crossed two surfaces (`Measurement.depth_alt_m`)
+    and the depth history vouches for both or for neither, which one is the person's:
+    `history`, the one nearer the newest kept reading in sigmas of their difference;
+    `keypoint`, the one nearer this frame's keypoint (calibrated by the person's scale
+    where it is estimated, its sigma included), where the frame has one and its torso is
+    not tilted past `scale.teach_max_width_ratio` (else as `history`): a surface that has
+    filled the line for a few frames is the newest kept reading, so the history alone
+    keeps to it.
     """
 
     enabled: bool = False
@@ -342,6 +351,7 @@ class KeypointCheckConfig:
     shoulder_min_frames: int = bounded(10, ge=1, le=100_000)
     shoulder_relative_sigma: float = bounded(0.07, ge=0, le=10)
     shoulders_taught_sigma: float = bounded(0.0, ge=0, le=10)
+    surface_judge: Literal["history", "keypoint"] = "history"
 
     def __post_init__(self) -> None:
         _require_positive(self, "keypoint_check", ("k_sigma", "history_s"))
