@@ -209,6 +209,40 @@ def test_the_depth_history_chooses_between_two_surfaces() -> None:
     assert stats.depth_second_surface == 2 and stats.invalid_depths == 0
 
 
+def test_the_keypoint_breaks_a_tie_between_two_surfaces_where_asked() -> None:
+    """`keypoint_check.surface_judge: keypoint`: frame 5 above (both surfaces agree with the
+    history, 5.1 is nearer the newest kept reading) with a keypoint at 5.55 m: 5.6 is
+    |5.6 - 5.55| / sqrt(0.134^2 + 0.2^2) = 0.21 sigmas from it, 5.1 1.87: the larger
+    surface stays. Without a keypoint, or with a torso tilted past
+    `scale.teach_max_width_ratio` (0.9: a shoulder width of 100 px over an S-H line of
+    100), the newest kept reading judges as before."""
+    base = guard_config()
+    config = dataclasses.replace(
+        base,
+        keypoint_check=dataclasses.replace(base.keypoint_check, surface_judge="keypoint"),
+        scale=dataclasses.replace(base.scale, teach_max_width_ratio=0.9),
+    )
+
+    def chosen(keypoint_m: float | None, width_px: float | None = None) -> float | None:
+        guard = MeasurementGuard(config, EstimatorStats())
+        for k in range(4):
+            guard.readings(surfaces(k, 5.0, None))
+        guard.readings(surfaces(4, 8.0, 5.05))
+        m = dataclasses.replace(
+            surfaces(5, 5.6, 5.1),
+            keypoint_m=keypoint_m,
+            sh_px=None if width_px is None else 100.0,
+            shoulder_width_px=width_px,
+        )
+        return guard.readings(m).depth_m
+
+    assert chosen(5.55) == 5.6
+    assert chosen(5.55, width_px=80.0) == 5.6  # upright: ratio 0.8
+    assert chosen(5.55, width_px=100.0) == 5.1  # tilted
+    assert chosen(None) == 5.1
+    assert chosen(5.15) == 5.1
+
+
 def test_without_the_keypoint_check_the_larger_surface_is_read() -> None:
     """No depth history, no choice: the paper's front end and filter read one surface."""
     stats = EstimatorStats()
