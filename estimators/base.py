@@ -173,6 +173,18 @@ def calibrated_keypoint(
     return scale * keypoint_m, math.hypot(scale * sigma_m, keypoint_m * scale_sigma)
 
 
+def _judged_keypoint(
+    keypoint_m: float | None, sigma_m: float | None, scale: tuple[float, float] | None
+) -> tuple[float, float] | None:
+    """(m, sigma) of a keypoint as the checks judge it: calibrated by the person's scale
+    (s, sigma_s) where one is estimated (`calibrated_keypoint`); None without a keypoint."""
+    if keypoint_m is None or sigma_m is None:
+        return None
+    if scale is None:
+        return keypoint_m, sigma_m
+    return calibrated_keypoint(keypoint_m, sigma_m, *scale)
+
+
 def _tilted(measurement: Measurement, max_width_ratio: float) -> bool:
     """The shoulder width exceeds `max_width_ratio` S-H lengths (0: never): the torso is
     tilted towards the camera. A measurement without both lengths is not judged."""
@@ -415,15 +427,10 @@ class MeasurementGuard:
                     check_d_sigma = math.hypot(check_d_sigma, edge_sigma)
             if depth_m is not None and d_sigma is not None and check_d_sigma is not None:
                 judge = None
-                if (
-                    cfg.keypoint_check.surface_judge == "keypoint"
-                    and keypoint_m is not None
-                    and kp_sigma is not None
-                    and not _tilted(measurement, cfg.scale.teach_max_width_ratio)
+                if cfg.keypoint_check.surface_judge == "keypoint" and not _tilted(
+                    measurement, cfg.scale.teach_max_width_ratio
                 ):
-                    judge = (keypoint_m, kp_sigma)
-                    if keypoint_scale is not None:
-                        judge = calibrated_keypoint(keypoint_m, kp_sigma, *keypoint_scale)
+                    judge = _judged_keypoint(keypoint_m, kp_sigma, keypoint_scale)
                 depth_m, d_sigma, check_d_sigma = self._surface(
                     measurement, depth_m, d_sigma, check_d_sigma, judge
                 )
@@ -452,9 +459,8 @@ class MeasurementGuard:
                 self._shoulders.observe(measurement.track_id, *lengths)
         depth_trusted = True  # the keypoint check off: no history to judge by
         standby: tuple[float | None, float | None] = (None, None)
-        check_m, check_sigma = keypoint_m, kp_sigma
-        if keypoint_scale is not None and keypoint_m is not None and kp_sigma is not None:
-            check_m, check_sigma = calibrated_keypoint(keypoint_m, kp_sigma, *keypoint_scale)
+        judged = _judged_keypoint(keypoint_m, kp_sigma, keypoint_scale)
+        check_m, check_sigma = judged if judged is not None else (keypoint_m, kp_sigma)
         if self._depth_history is not None:
             rejected, depth_trusted = self._keypoint_rejected(
                 measurement.t_ns, check_m, check_sigma, depth_m, check_d_sigma
@@ -589,9 +595,9 @@ class MeasurementGuard:
             # Both (or neither): the history's rate allowance spans several frames, so a
             # reflection of +0.7 m agrees with readings 0.1 s old; the surface nearer the
             # newest reading, in sigmas of the difference, is the person's.
-            newest = history.newest(t_ns) if judge is None else (t_ns, *judge)
-            if newest is None or history.closeness(newest, depth_m, check_sigma_m) <= (
-                history.closeness(newest, alt_m, alt_check)
+            reference = history.newest(t_ns) if judge is None else (t_ns, *judge)
+            if reference is None or history.closeness(reference, depth_m, check_sigma_m) <= (
+                history.closeness(reference, alt_m, alt_check)
             ):
                 return depth_m, sigma_m, check_sigma_m
         elif vouched:

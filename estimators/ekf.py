@@ -372,15 +372,18 @@ class PaperEkf:
             R = _square(r.depth_sigma_m)
             innovation_m = r.depth_m - s.p  # y = z - H x^-
             innovation_variance_m2 = s.Ppp + R  # S = H P^- H^T + R
-            if self._gate_considered and consider.active:
+            row = None  # the reading as the consider analysis takes it, built once
+            if consider.active:
                 row = consider.depth_row(self.config, UNIT_P, R, r.depth_m, r.depth_sigma_m, s.p)
-                innovation_variance_m2 = consider.innovation_variance(row)
+                if self._gate_considered:
+                    innovation_variance_m2 = consider.innovation_variance(row)
             if self._gate.accept(t_ns, r.depth_m, innovation_m, innovation_variance_m2):
                 corrected = _correct(s, r.depth_m, R)
                 if corrected is None:
                     self.stats.invalid_depths += 1
                 else:
-                    self._consider_depth(s, R, r.depth_m, r.depth_sigma_m)
+                    if row is not None:
+                        consider.apply(_matrix(s), [row])
                     s, depth_used = corrected, True
             else:
                 depth_gated = True
@@ -416,13 +419,6 @@ class PaperEkf:
         self.stats.keypoint_standby_used += standby and keypoint_used
         self._state = s
         return _estimate(t_ns, s, None, depth_used, keypoint_used, depth_gated)
-
-    def _consider_depth(self, s: _State, R: float, depth_m: float, sigma_m: float) -> None:
-        """The consider analysis of the [p, v] filter's depth correction of the state `s`
-        (before it) with variance `R`."""
-        if self._consider.active:
-            row = self._consider.depth_row(self.config, UNIT_P, R, depth_m, sigma_m, s.p)
-            self._consider.apply(_matrix(s), [row])
 
     def _consider_keypoint(self, s: _State, R: float, keypoint_m: float) -> None:
         """The consider analysis of the [p, v] filter's keypoint correction of `s`."""
